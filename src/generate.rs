@@ -12,11 +12,50 @@ pub enum Strategy {
     Random,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+/// A rendering of the dance. Adding a variant (and its output in [`generate`]) is
+/// all the job store, `GET /jobs/{id}/result`, content negotiation and the
+/// OpenAPI enum need: they iterate over [`OutputFormat::all`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum OutputFormat {
     Bvh,
     Json,
+}
+
+impl OutputFormat {
+    /// Every format, in declaration order (clap's derive lists them all).
+    pub fn all() -> &'static [OutputFormat] {
+        <OutputFormat as clap::ValueEnum>::value_variants()
+    }
+
+    /// The name in `?format=`, in the job options and in the database.
+    pub fn name(self) -> &'static str {
+        match self {
+            OutputFormat::Bvh => "bvh",
+            OutputFormat::Json => "json",
+        }
+    }
+
+    pub fn media_type(self) -> &'static str {
+        match self {
+            OutputFormat::Bvh => "text/plain; charset=utf-8",
+            OutputFormat::Json => "application/json",
+        }
+    }
+
+    pub fn extension(self) -> &'static str {
+        match self {
+            OutputFormat::Bvh => "bvh",
+            OutputFormat::Json => "json",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<OutputFormat> {
+        OutputFormat::all()
+            .iter()
+            .copied()
+            .find(|f| f.name().eq_ignore_ascii_case(name))
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -25,6 +64,9 @@ pub struct GenerateOptions {
     pub seed: u64,
     pub fps: f64,
     pub format: OutputFormat,
+    /// Set to stop the run: checked inside decoding, the search and synthesis.
+    #[serde(skip)]
+    pub cancel: crate::cancel::Cancel,
 }
 
 impl Default for GenerateOptions {
@@ -34,24 +76,42 @@ impl Default for GenerateOptions {
             seed: 0,
             fps: 30.0,
             format: OutputFormat::Bvh,
+            cancel: Default::default(),
         }
     }
 }
 
 use std::time::Instant;
 
+use crate::error_code::ErrorCode;
 use crate::music::MusicAnalysis;
 use crate::store::Library;
 use crate::synthesis::{synthesize, DanceSegment, SynthesisOptions};
 
-/// A finished dance, in both output formats, plus the match report.
+/// A finished dance in every output format, plus the match report.
 #[derive(Debug, Clone)]
 pub struct Generated {
-    pub bvh: String,
-    /// The JSON output format (docs/output-formats.md), serialised.
-    pub json: String,
+    /// One rendering per format (docs/output-formats.md).
+    pub outputs: Vec<(OutputFormat, Vec<u8>)>,
     /// The match report (`--report`), serialised JSON.
     pub report: String,
+    /// Things the client should know about a run that still succeeded.
+    pub warnings: Vec<String>,
+}
+
+impl Generated {
+    pub fn output(&self, format: OutputFormat) -> Option<&[u8]> {
+        self.outputs
+            .iter()
+            .find(|(f, _)| *f == format)
+            .map(|(_, b)| b.as_slice())
+    }
+
+    /// A text output (every format so far is text).
+    pub fn text(&self, format: OutputFormat) -> Option<&str> {
+        self.output(format)
+            .and_then(|b| std::str::from_utf8(b).ok())
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -73,18 +133,18 @@ pub enum GenerateError {
 }
 
 impl GenerateError {
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
+        use crate::synthesis::SynthesisError;
         match self {
             GenerateError::Music(e) => e.code(),
-            GenerateError::InvalidOption(_) => "invalid_option",
+            GenerateError::InvalidOption(_) => ErrorCode::InvalidOption,
             GenerateError::Match(e) => e.code(),
-            GenerateError::Synthesis(crate::synthesis::SynthesisError::BadFps(_)) => {
-                "invalid_option"
-            }
-            GenerateError::Synthesis(_) => "internal_error",
-            GenerateError::EmptyGraph => "empty_library",
-            GenerateError::Cancelled => "cancelled",
-            GenerateError::Internal(_) => "internal_error",
+            GenerateError::Synthesis(SynthesisError::BadFps(_)) => ErrorCode::InvalidOption,
+            GenerateError::Synthesis(SynthesisError::Cancelled(_)) => ErrorCode::Cancelled,
+            GenerateError::Synthesis(_) => ErrorCode::InternalError,
+            GenerateError::EmptyGraph => ErrorCode::EmptyLibrary,
+            GenerateError::Cancelled => ErrorCode::Cancelled,
+            GenerateError::Internal(_) => ErrorCode::InternalError,
         }
     }
 }
@@ -266,8 +326,21 @@ pub fn generate(
             Err(GenerateError::Cancelled)
         }
     };
+    // A stage stopped by the flag fails with its own error; report it as cancelled.
+    let cancelled = |e: GenerateError| {
+        if opts.cancel.is_cancelled() {
+            GenerateError::Cancelled
+        } else {
+            e
+        }
+    };
     check(progress, "analysing music", 0.05)?;
-    let music = crate::music::analyze_bytes(music_bytes, &crate::music::Limits::default())?;
+    let limits = crate::music::Limits {
+        cancel: opts.cancel.clone(),
+        ..Default::default()
+    };
+    let (music, truncated) = crate::music::analyze_bytes_noting(music_bytes, &limits)
+        .map_err(|e| cancelled(e.into()))?;
     lap("music_analysis", &mut timings);
 
     check(progress, "matching", 0.4)?;
@@ -283,8 +356,12 @@ pub fn generate(
         &library.model,
         opts.strategy,
         opts.seed,
-        &crate::matching::MatchOptions::default(),
-    )?;
+        &crate::matching::MatchOptions {
+            cancel: opts.cancel.clone(),
+            ..Default::default()
+        },
+    )
+    .map_err(|e| cancelled(e.into()))?;
     lap("matching", &mut timings);
 
     check(progress, "synthesising", 0.7)?;
@@ -302,8 +379,12 @@ pub fn generate(
         &segments,
         music.duration_s,
         opts.fps,
-        &SynthesisOptions::default(),
-    )?;
+        &SynthesisOptions {
+            cancel: opts.cancel.clone(),
+            ..Default::default()
+        },
+    )
+    .map_err(|e| cancelled(e.into()))?;
     lap("synthesis", &mut timings);
 
     check(progress, "writing", 0.9)?;
@@ -328,5 +409,19 @@ pub fn generate(
     };
     let report = serde_json::to_string_pretty(&report).expect("report serialises");
     progress("done", 1.0);
-    Ok(Generated { bvh, json, report })
+    let warnings = if truncated {
+        vec![
+            "the audio ends before its declared length: the dance covers the decodable part".into(),
+        ]
+    } else {
+        Vec::new()
+    };
+    Ok(Generated {
+        outputs: vec![
+            (OutputFormat::Bvh, bvh.into_bytes()),
+            (OutputFormat::Json, json.into_bytes()),
+        ],
+        report,
+        warnings,
+    })
 }

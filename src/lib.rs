@@ -7,8 +7,10 @@
 //! serve it over HTTP.
 
 pub mod api;
+pub mod cancel;
 pub mod cli;
 pub mod config;
+pub mod error_code;
 pub mod evaluation;
 pub mod generate;
 pub mod graph;

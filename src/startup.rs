@@ -20,12 +20,12 @@ use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::limit::RequestBodyLimitLayer;
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::timeout::TimeoutLayer;
-use tower_http::trace::TraceLayer;
 
-use crate::api::error::{code_for_status, ApiError, PROBLEM_JSON};
+use crate::api::error::{code_for_status, ApiError, ErrorCode, PROBLEM_JSON};
 pub use crate::api::AppState;
 use crate::api::{self, ApiSettings};
-use crate::jobs::{self, Engine, Jobs, LibraryHandle, Pipeline};
+use crate::jobs::{self, Engine, JobTiming, Jobs, LibraryHandle, Pipeline};
+pub use crate::telemetry::LogFormat;
 
 /// `dancegraph serve` options; each flag can also come from the environment.
 #[derive(Debug, Clone, clap::Args)]
@@ -66,6 +66,13 @@ pub struct Config {
     /// Do not ingest the bundled library into an empty database.
     #[arg(long, env = "DANCEGRAPH_NO_BUNDLED")]
     pub no_bundled: bool,
+    /// A running job's claim lasts this long unless its server renews it (every
+    /// 0.5 s); a job whose server died is run again once its lease has expired.
+    #[arg(long, env = "DANCEGRAPH_LEASE", default_value = "30s", value_parser = parse_duration)]
+    pub lease: Duration,
+    /// Log lines as `text` (for people) or `json` (one object per line, for log shippers).
+    #[arg(long, env = "DANCEGRAPH_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
 }
 
 fn default_workers() -> usize {
@@ -118,6 +125,7 @@ pub fn app(state: AppState) -> Router {
     let upload_limit = state.settings.max_upload_bytes;
     let cors = cors_layer(&state.settings_cors());
     let timeout = state.request_timeout();
+    let metrics = Arc::clone(&state.metrics);
     let routes = Router::new()
         .route("/generate", post(api::generate::post_generate))
         .route("/jobs", get(api::jobs::list_jobs))
@@ -137,11 +145,10 @@ pub fn app(state: AppState) -> Router {
         .route("/readyz", get(api::health::readyz))
         .route("/metrics", get(api::metrics::get_metrics))
         .route("/openapi.yaml", get(api::openapi::openapi_yaml))
-        .route_layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            api::metrics::track,
-        ))
-        .fallback(|| async { ApiError::new("not_found", "no such route: see /openapi.yaml") })
+        .fallback(|| async {
+            ApiError::new(ErrorCode::NotFound, "no such route: see /openapi.yaml")
+        })
+        .layer(axum::middleware::from_fn(api::metrics::tag_route))
         .with_state(state);
 
     let request_id = HeaderName::from_static("x-request-id");
@@ -159,16 +166,19 @@ pub fn app(state: AppState) -> Router {
         router = router.layer(cors);
     }
     router
-        .layer(CatchPanicLayer::custom(|_: Box<dyn std::any::Any + Send>| {
-            ApiError::new("internal_error", "the request handler panicked").into_response()
-        }))
-        .layer(PropagateRequestIdLayer::new(request_id.clone()))
-        .layer(TraceLayer::new_for_http().make_span_with(|req: &axum::http::Request<_>| {
-            let id = req.headers().get("x-request-id").and_then(|v| v.to_str().ok()).unwrap_or("-");
-            tracing::info_span!("request", method = %req.method(), uri = %req.uri(), request_id = %id)
-        }))
-        .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
+        .layer(CatchPanicLayer::custom(
+            |_: Box<dyn std::any::Any + Send>| {
+                ApiError::new(ErrorCode::InternalError, "the request handler panicked")
+                    .into_response()
+            },
+        ))
         .layer(axum::middleware::map_response(problem_for_bare_errors))
+        .layer(axum::middleware::from_fn_with_state(
+            metrics,
+            api::metrics::track,
+        ))
+        .layer(PropagateRequestIdLayer::new(request_id.clone()))
+        .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
 }
 
 /// Errors made by layers or the router (413, 408, 405, ...) get a problem body too.
@@ -194,7 +204,8 @@ async fn problem_for_bare_errors(resp: Response) -> Response {
         }
         _ => status.canonical_reason().unwrap_or("error").to_string(),
     };
-    let mut out = ApiError::with_status(code, status, detail).into_response();
+    let mut out = ApiError::new(code, detail).into_response();
+    *out.status_mut() = status;
     for (name, value) in resp.headers() {
         if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
             out.headers_mut().insert(name.clone(), value.clone());
@@ -249,7 +260,7 @@ pub struct Service {
     pub state: AppState,
     workers: Vec<tokio::task::JoinHandle<()>>,
     housekeeping: tokio::task::JoinHandle<()>,
-    /// Jobs found queued or running at start-up and queued again.
+    /// Jobs waiting at start-up (queued before, or recovered from a dead server).
     pub recovered: usize,
 }
 
@@ -268,8 +279,19 @@ impl Service {
         if let Err(err) = library.reload(&pool).await {
             tracing::warn!(%err, "no motion library loaded: jobs will fail until one is ingested");
         }
-        let jobs = Jobs::new(pool.clone(), Arc::clone(&library), engine, config.queue);
-        let recovered = jobs.recover().await.context("recovering jobs")?;
+        let timing = JobTiming {
+            lease: config.lease.max(Duration::from_secs(1)),
+            ..JobTiming::default()
+        };
+        let jobs = Jobs::new(
+            pool.clone(),
+            Arc::clone(&library),
+            engine,
+            config.queue,
+            timing,
+        );
+        jobs.recover().await.context("recovering jobs")?;
+        let recovered = jobs.queue_depth().await.context("counting queued jobs")? as usize;
         let workers = jobs::worker::spawn_workers(&jobs, config.workers);
         let every = config.housekeeping_interval.max(Duration::from_secs(1));
         let housekeeping = jobs::prune::spawn(Arc::clone(&jobs), config.job_ttl, every);
@@ -294,9 +316,9 @@ impl Service {
         })
     }
 
-    /// Serve on `listener` until `shutdown` resolves, then stop taking work, let
-    /// open requests finish, interrupt running jobs (they run again after a
-    /// restart) and close the database.
+    /// Serve on `listener` until `shutdown` resolves, then stop taking work,
+    /// interrupt running jobs inside their stage (they run again after a
+    /// restart), let open requests finish and close the database.
     pub async fn run(
         self,
         listener: TcpListener,
@@ -305,7 +327,7 @@ impl Service {
         let jobs = Arc::clone(&self.state.jobs);
         let pool = self.state.pool.clone();
         let app = app(self.state);
-        axum::serve(listener, app)
+        axum::serve(api::conn::ProblemListener(listener), app)
             .with_graceful_shutdown(async move {
                 shutdown.await;
                 jobs.shutdown();
@@ -330,12 +352,13 @@ impl Service {
 
 /// `dancegraph serve`: bind, start, serve until SIGINT or SIGTERM.
 pub async fn serve(config: Config) -> anyhow::Result<()> {
+    crate::telemetry::init(crate::telemetry::DEFAULT_FILTER, config.log_format);
     let listener = TcpListener::bind(config.bind)
         .await
         .map_err(|e| anyhow::anyhow!("binding {}: {e}", config.bind))?;
     let service = Service::start(&config, Arc::new(Pipeline)).await?;
     eprintln!(
-        "dancegraph listening on http://{} ({} workers, queue {}, {} jobs recovered)",
+        "dancegraph listening on http://{} ({} workers, queue {}, {} jobs waiting)",
         listener.local_addr()?,
         config.workers,
         config.queue,

@@ -274,7 +274,10 @@ fn bad_inputs_give_clear_errors_not_panics() {
     let text = gunzip("cmu_93_04.bvh.gz");
     let e = err(&text[..text.len() / 2]);
     assert!(
-        matches!(e.code(), "channel_count_mismatch" | "frame_count_mismatch"),
+        matches!(
+            e.code().as_str(),
+            "channel_count_mismatch" | "frame_count_mismatch"
+        ),
         "{e}"
     );
     let gz = std::fs::read(fixture("cmu_93_04.bvh.gz")).unwrap();

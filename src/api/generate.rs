@@ -11,7 +11,7 @@ use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use serde_json::json;
 
-use super::error::ApiError;
+use super::error::{ApiError, ErrorCode};
 use super::AppState;
 use crate::generate::{GenerateOptions, OutputFormat, Strategy};
 use crate::jobs::{NewJob, Submitted};
@@ -45,8 +45,7 @@ pub async fn post_generate(
         let body = read_body(req, max).await?;
         (body, Some(mime.clone()), pairs)
     } else {
-        return Err(ApiError::new(
-            "unsupported_media_type",
+        return Err(ApiError::new(ErrorCode::UnsupportedMediaType,
             format!(
                 "send multipart/form-data with a `file` part, or the raw audio with an audio/* content type (got `{}`)",
                 if mime.is_empty() { "none" } else { &mime }
@@ -89,13 +88,16 @@ fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
     let Some(v) = headers.get("idempotency-key") else {
         return Ok(None);
     };
-    let key = v
-        .to_str()
-        .map_err(|_| ApiError::new("invalid_idempotency_key", "the key must be visible ASCII"))?;
+    let key = v.to_str().map_err(|_| {
+        ApiError::new(
+            ErrorCode::InvalidIdempotencyKey,
+            "the key must be visible ASCII",
+        )
+    })?;
     let key = key.trim();
     if key.is_empty() || key.len() > 255 {
         return Err(ApiError::new(
-            "invalid_idempotency_key",
+            ErrorCode::InvalidIdempotencyKey,
             "the key must be 1 to 255 characters",
         ));
     }
@@ -115,7 +117,7 @@ fn body_error(msg: &str, max: usize) -> ApiError {
         too_large(max)
     } else {
         ApiError::new(
-            "bad_request",
+            ErrorCode::BadRequest,
             format!("the request body could not be read: {msg}"),
         )
     }
@@ -123,7 +125,7 @@ fn body_error(msg: &str, max: usize) -> ApiError {
 
 fn too_large(max: usize) -> ApiError {
     ApiError::new(
-        "payload_too_large",
+        ErrorCode::PayloadTooLarge,
         format!("uploads are limited to {} bytes", max),
     )
 }
@@ -133,9 +135,12 @@ async fn read_multipart(
     req: Request,
     max: usize,
 ) -> Result<(Vec<u8>, Option<String>, Vec<(String, String)>), ApiError> {
-    let mut mp = Multipart::from_request(req, &())
-        .await
-        .map_err(|e| ApiError::new("bad_request", format!("malformed multipart body: {e}")))?;
+    let mut mp = Multipart::from_request(req, &()).await.map_err(|e| {
+        ApiError::new(
+            ErrorCode::BadRequest,
+            format!("malformed multipart body: {e}"),
+        )
+    })?;
     let mut file: Option<(Vec<u8>, Option<String>)> = None;
     let mut pairs = Vec::new();
     loop {
@@ -153,15 +158,17 @@ async fn read_multipart(
                         || ct == "application/octet-stream"
                         || ct.starts_with("video/ogg"))
                     {
-                        return Err(ApiError::new(
-                            "unsupported_media_type",
+                        return Err(ApiError::new(ErrorCode::UnsupportedMediaType,
                             format!("the `{name}` part must be audio/* or application/octet-stream (got `{ct}`)"),
                         ));
                     }
                 }
                 let data = field.bytes().await.map_err(|e| multipart_error(e, max))?;
                 if file.is_some() {
-                    return Err(ApiError::new("bad_request", "send exactly one music file"));
+                    return Err(ApiError::new(
+                        ErrorCode::BadRequest,
+                        "send exactly one music file",
+                    ));
                 }
                 file = Some((data.to_vec(), ct));
             }
@@ -171,8 +178,8 @@ async fn read_multipart(
             }
         }
     }
-    let (data, ct) =
-        file.ok_or_else(|| ApiError::new("missing_file", "add the music as a `file` part"))?;
+    let (data, ct) = file
+        .ok_or_else(|| ApiError::new(ErrorCode::MissingFile, "add the music as a `file` part"))?;
     Ok((data, ct, pairs))
 }
 
@@ -181,7 +188,7 @@ fn multipart_error(e: axum::extract::multipart::MultipartError, max: usize) -> A
         too_large(max)
     } else {
         ApiError::new(
-            "bad_request",
+            ErrorCode::BadRequest,
             format!("malformed multipart body: {}", e.body_text()),
         )
     }
@@ -201,11 +208,8 @@ pub fn parse_options(pairs: &[(String, String)]) -> Result<GenerateOptions, ApiE
                 }
             }
             "format" => {
-                opts.format = match v.to_ascii_lowercase().as_str() {
-                    "bvh" => OutputFormat::Bvh,
-                    "json" => OutputFormat::Json,
-                    _ => return Err(bad_option("format", v, "`bvh` or `json`")),
-                }
+                opts.format = OutputFormat::parse(v)
+                    .ok_or_else(|| bad_option("format", v, &super::jobs::format_names()))?
             }
             "seed" => {
                 opts.seed = v
@@ -221,7 +225,7 @@ pub fn parse_options(pairs: &[(String, String)]) -> Result<GenerateOptions, ApiE
             }
             other => {
                 return Err(ApiError::new(
-                    "unknown_option",
+                    ErrorCode::UnknownOption,
                     format!(
                         "unknown option `{other}`: the options are strategy, seed, format and fps"
                     ),
@@ -235,21 +239,23 @@ pub fn parse_options(pairs: &[(String, String)]) -> Result<GenerateOptions, ApiE
 fn bad_option(name: &str, value: &str, expected: &str) -> ApiError {
     let shown: String = value.chars().take(64).collect();
     ApiError::new(
-        "invalid_option",
+        ErrorCode::InvalidOption,
         format!("`{name}` must be {expected} (got `{shown}`)"),
     )
 }
 
 fn check_music(music: &[u8], max: usize) -> Result<(), ApiError> {
     if music.is_empty() {
-        return Err(ApiError::new("empty_upload", "the music file is empty"));
+        return Err(ApiError::new(
+            ErrorCode::EmptyUpload,
+            "the music file is empty",
+        ));
     }
     if music.len() > max {
         return Err(too_large(max));
     }
     if !looks_like_audio(music) {
-        return Err(ApiError::new(
-            "not_audio",
+        return Err(ApiError::new(ErrorCode::NotAudio,
             "the upload is no known audio container (WAV, Ogg, FLAC, MP3, AAC/MP4, AIFF, CAF, Matroska/WebM)",
         ));
     }

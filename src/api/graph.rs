@@ -11,7 +11,7 @@ pub async fn get_graph(State(state): State<AppState>) -> Result<Json<Value>, Api
     let lib = state
         .library
         .get()
-        .map_err(|why| ApiError::new("library_not_loaded", why.message))?;
+        .map_err(|why| ApiError::new(why.code, why.message))?;
     let natural = lib
         .graph
         .edges

@@ -11,31 +11,33 @@ pub async fn healthz() -> Json<Value> {
     Json(json!({ "status": "ok" }))
 }
 
-/// Ready when the database answers, a library is loaded and the server is not stopping.
+/// Ready when the database answers and can be written, a library is loaded and
+/// the server is not stopping.
 pub async fn readyz(State(state): State<AppState>) -> (StatusCode, Json<Value>) {
-    let database = sqlx::query_scalar::<_, i64>("SELECT 1")
-        .fetch_one(&state.pool)
-        .await
-        .is_ok();
+    let depth = state.jobs.queue_depth().await;
+    let database = depth.is_ok();
+    let writable = state.jobs.storage.probe(&state.pool).await;
     let library = state.library.get();
     let stopping = state.jobs.is_shutting_down();
-    let ready = database && library.is_ok() && !stopping;
-    let body = json!({
+    let ready = database && writable && library.is_ok() && !stopping;
+    let mut body = json!({
         "ready": ready,
         "database": database,
+        "writable": writable,
         "library": match &library {
             Ok(lib) => json!({ "name": lib.name, "version": lib.version, "nodes": lib.graph.nodes.len() }),
             Err(why) => json!({ "error": why.code, "detail": why.message }),
         },
         "shutting_down": stopping,
-        "queue_depth": state.jobs.queue_depth(),
+        "queue_depth": depth.unwrap_or(0),
     });
-    (
-        if ready {
-            StatusCode::OK
-        } else {
-            StatusCode::SERVICE_UNAVAILABLE
-        },
-        Json(body),
-    )
+    if let Some(err) = state.jobs.storage.last_error() {
+        body["storage_error"] = json!(err);
+    }
+    let status = if ready {
+        StatusCode::OK
+    } else {
+        StatusCode::SERVICE_UNAVAILABLE
+    };
+    (status, Json(body))
 }

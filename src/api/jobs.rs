@@ -1,18 +1,23 @@
 //! `GET /jobs`, `GET|DELETE /jobs/{id}`, `GET /jobs/{id}/result`, `GET /jobs/{id}/report`.
 
+use axum::body::{Body, Bytes};
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde_json::{json, Value};
 
-use super::error::{ApiError, Problem};
+use super::error::{ApiError, ErrorCode, Problem};
 use super::AppState;
 use crate::generate::{GenerateOptions, OutputFormat};
-use crate::jobs::db::{self, JobRow};
+use crate::jobs::db::{self, JobRow, OutputMeta};
 use crate::jobs::JobState;
 
 pub const MAX_PAGE: i64 = 100;
+/// Largest `offset` of `GET /jobs` (far past any real page, well inside SQLite's integers).
+pub const MAX_OFFSET: i64 = 1_000_000_000;
+/// Results never change once stored; they go away only when the job is pruned.
+const CACHE_CONTROL: &str = "private, max-age=86400, immutable";
 
 /// The status document of a job.
 pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Value {
@@ -27,6 +32,8 @@ pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Val
         "stage": stage,
         "created_at": row.created_at,
         "updated_at": row.updated_at,
+        "attempts": row.attempts,
+        "warnings": row.warnings,
         "options": serde_json::from_str::<Value>(&row.options_json).unwrap_or(Value::Null),
     });
     let obj = v.as_object_mut().expect("json object");
@@ -47,11 +54,8 @@ pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Val
         );
     }
     if let Some(code) = &row.error_code {
-        let status = row
-            .error_status
-            .and_then(|s| StatusCode::from_u16(s).ok())
-            .unwrap_or_else(|| super::error::status_for(code, true));
-        let problem = Problem::new(code, status, row.error_message.clone().unwrap_or_default());
+        let detail = row.error_message.clone().unwrap_or_default();
+        let problem = Problem::stored(code, row.error_status, detail);
         obj.insert(
             "error".into(),
             serde_json::to_value(problem).unwrap_or(Value::Null),
@@ -69,7 +73,7 @@ async fn find(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
 fn unknown_job(id: &str) -> ApiError {
     let shown: String = id.chars().take(64).collect();
     ApiError::new(
-        "unknown_job",
+        ErrorCode::UnknownJob,
         format!("no job `{shown}` (finished jobs are pruned after a while)"),
     )
 }
@@ -80,6 +84,13 @@ pub async fn get_job(
 ) -> Result<Json<Value>, ApiError> {
     let row = find(&state, &id).await?;
     Ok(Json(status_json(&row, state.jobs.live_progress(&id))))
+}
+
+fn bad_param(name: &str, expected: &str) -> ApiError {
+    ApiError::new(
+        ErrorCode::InvalidOption,
+        format!("`{name}` must be {expected}"),
+    )
 }
 
 pub async fn list_jobs(State(state): State<AppState>, uri: Uri) -> Result<Json<Value>, ApiError> {
@@ -94,25 +105,26 @@ pub async fn list_jobs(State(state): State<AppState>, uri: Uri) -> Result<Json<V
                     .ok()
                     .filter(|n| (1..=MAX_PAGE).contains(n))
                     .ok_or_else(|| {
-                        ApiError::new("invalid_option", format!("`limit` must be 1 to {MAX_PAGE}"))
+                        bad_param("limit", &format!("an integer from 1 to {MAX_PAGE}"))
                     })?
             }
             "offset" => {
-                offset = v.parse().ok().filter(|n: &i64| *n >= 0).ok_or_else(|| {
-                    ApiError::new("invalid_option", "`offset` must be a non-negative integer")
-                })?
+                offset = v
+                    .parse()
+                    .ok()
+                    .filter(|n| (0..=MAX_OFFSET).contains(n))
+                    .ok_or_else(|| {
+                        bad_param("offset", &format!("an integer from 0 to {MAX_OFFSET}"))
+                    })?
             }
             "state" => {
                 filter = Some(JobState::parse(&v).ok_or_else(|| {
-                    ApiError::new(
-                        "invalid_option",
-                        "`state` must be queued, running, succeeded, failed or cancelled",
-                    )
+                    bad_param("state", "queued, running, succeeded, failed or cancelled")
                 })?)
             }
             other => {
                 return Err(ApiError::new(
-                    "unknown_option",
+                    ErrorCode::UnknownOption,
                     format!("unknown parameter `{other}`: use limit, offset, state"),
                 ))
             }
@@ -141,7 +153,7 @@ pub async fn cancel_job(
             Ok(Json(status_json(&row, None)))
         }
         Some(other) => Err(ApiError::new(
-            "job_already_finished",
+            ErrorCode::JobAlreadyFinished,
             format!("the job has already {}", other.as_str()),
         )),
     }
@@ -153,7 +165,7 @@ async fn finished(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
     match row.state {
         JobState::Succeeded => Ok(row),
         JobState::Queued | JobState::Running => Err(ApiError::new(
-            "job_not_finished",
+            ErrorCode::JobNotFinished,
             format!(
                 "the job is {} ({:.0} %): poll /jobs/{id}",
                 row.state.as_str(),
@@ -162,74 +174,65 @@ async fn finished(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
         )
         .retry_after(2)),
         JobState::Failed => Err(ApiError::new(
-            "job_failed",
+            ErrorCode::JobFailed,
             format!(
                 "the job failed ({}): {}",
                 row.error_code.as_deref().unwrap_or("unknown"),
                 row.error_message.as_deref().unwrap_or("")
             ),
         )),
-        JobState::Cancelled => Err(ApiError::new("job_cancelled", "the job was cancelled")),
+        JobState::Cancelled => Err(ApiError::new(
+            ErrorCode::JobCancelled,
+            "the job was cancelled",
+        )),
     }
 }
 
-enum Wanted {
-    Json,
-    BvhText,
-    BvhBinary,
-}
-
-fn wanted(uri: &Uri, headers: &HeaderMap, default: OutputFormat) -> Result<Wanted, ApiError> {
+/// The format and content type to send: `?format=`, else `Accept`, else the job's own.
+fn wanted(
+    uri: &Uri,
+    headers: &HeaderMap,
+    default: OutputFormat,
+) -> Result<(OutputFormat, &'static str), ApiError> {
+    let mut asked = None;
     for (k, v) in super::query_pairs(uri)? {
-        match k.as_str() {
-            "format" => {
-                return match v.as_str() {
-                    "bvh" => Ok(Wanted::BvhText),
-                    "json" => Ok(Wanted::Json),
-                    _ => Err(ApiError::new(
-                        "invalid_option",
-                        "`format` must be `bvh` or `json`",
-                    )),
-                }
-            }
-            other => {
-                return Err(ApiError::new(
-                    "unknown_option",
-                    format!("unknown parameter `{other}`: use format"),
-                ))
-            }
+        if k != "format" {
+            return Err(ApiError::new(
+                ErrorCode::UnknownOption,
+                format!("unknown parameter `{k}`: use format"),
+            ));
         }
+        asked = Some(OutputFormat::parse(&v).ok_or_else(|| bad_param("format", &format_names()))?);
     }
-    let accept = headers
-        .get(header::ACCEPT)
-        .and_then(|v| v.to_str().ok())
-        .unwrap_or("*/*");
-    let mut any = false;
-    for item in accept.split(',') {
-        let media = item
-            .split(';')
-            .next()
-            .unwrap_or("")
-            .trim()
-            .to_ascii_lowercase();
-        match media.as_str() {
-            "application/json" => return Ok(Wanted::Json),
-            "text/plain" | "text/*" => return Ok(Wanted::BvhText),
-            "application/octet-stream" => return Ok(Wanted::BvhBinary),
-            "*/*" | "application/*" | "" => any = true,
-            _ => {}
-        }
+    if let Some(f) = asked {
+        return Ok((f, f.media_type()));
     }
-    if !any {
-        return Err(ApiError::new(
-            "not_acceptable",
-            "the result is text/plain or application/octet-stream (BVH) or application/json",
-        ));
+    // The job's own format first, then the others, then its bytes as a download.
+    let mut offers: Vec<(OutputFormat, &'static str)> = vec![(default, default.media_type())];
+    offers.extend(
+        OutputFormat::all()
+            .iter()
+            .filter(|f| **f != default)
+            .map(|f| (*f, f.media_type())),
+    );
+    offers.push((default, "application/octet-stream"));
+    let media: Vec<&str> = offers.iter().map(|(_, m)| *m).collect();
+    let accept = headers.get(header::ACCEPT).and_then(|v| v.to_str().ok());
+    match super::negotiate::choose(accept, &media) {
+        Some(i) => Ok(offers[i]),
+        None => Err(ApiError::new(
+            ErrorCode::NotAcceptable,
+            format!("the result is available as {}", media.join(", ")),
+        )),
     }
-    Ok(match default {
-        OutputFormat::Bvh => Wanted::BvhText,
-        OutputFormat::Json => Wanted::Json,
-    })
+}
+
+pub fn format_names() -> String {
+    let names: Vec<String> = OutputFormat::all()
+        .iter()
+        .map(|f| format!("`{}`", f.name()))
+        .collect();
+    format!("one of {}", names.join(", "))
 }
 
 pub async fn get_result(
@@ -242,59 +245,114 @@ pub async fn get_result(
     let default = serde_json::from_str::<GenerateOptions>(&row.options_json)
         .map(|o| o.format)
         .unwrap_or(OutputFormat::Bvh);
-    let want = wanted(&uri, &headers, default)?;
-    let result = db::result(&state.pool, &id)
-        .await?
-        .ok_or_else(|| unknown_job(&id))?;
-    let missing = || ApiError::new("internal_error", "the finished job has no stored result");
-    let resp = match want {
-        Wanted::Json => {
-            let body = result.json.ok_or_else(missing)?;
-            (
-                [(
-                    header::CONTENT_TYPE,
-                    HeaderValue::from_static("application/json"),
-                )],
-                body,
-            )
-                .into_response()
-        }
-        Wanted::BvhText | Wanted::BvhBinary => {
-            let body = result.bvh.ok_or_else(missing)?;
-            let ct = if matches!(want, Wanted::BvhBinary) {
-                "application/octet-stream"
-            } else {
-                "text/plain; charset=utf-8"
-            };
-            let disposition = format!("attachment; filename=\"dance-{id}.bvh\"");
-            let mut resp =
-                ([(header::CONTENT_TYPE, HeaderValue::from_static(ct))], body).into_response();
-            if let Ok(v) = HeaderValue::from_str(&disposition) {
-                resp.headers_mut().insert(header::CONTENT_DISPOSITION, v);
-            }
-            resp
-        }
-    };
-    Ok(resp)
+    let (format, content_type) = wanted(&uri, &headers, default)?;
+    let filename = format!("dance-{id}.{}", format.extension());
+    stored_output(
+        &state,
+        &id,
+        format.name(),
+        content_type,
+        Some(&filename),
+        &headers,
+    )
+    .await
 }
 
 pub async fn get_report(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     finished(&state, &id).await?;
-    let result = db::result(&state.pool, &id)
+    stored_output(&state, &id, "report", "application/json", None, &headers).await
+}
+
+/// A stored output, streamed chunk by chunk, with its validator: a result never
+/// changes, so its identity (job, output, size) is a strong ETag.
+async fn stored_output(
+    state: &AppState,
+    id: &str,
+    name: &str,
+    content_type: &'static str,
+    filename: Option<&str>,
+    headers: &HeaderMap,
+) -> Result<Response, ApiError> {
+    let meta = db::output_meta(&state.pool, id, name)
         .await?
-        .ok_or_else(|| unknown_job(&id))?;
-    let body = result
-        .report
-        .ok_or_else(|| ApiError::new("internal_error", "the finished job has no stored report"))?;
-    Ok((
-        [(
-            header::CONTENT_TYPE,
-            HeaderValue::from_static("application/json"),
-        )],
-        body,
-    )
-        .into_response())
+        .ok_or_else(|| {
+            ApiError::new(
+                ErrorCode::InternalError,
+                format!("succeeded job {id} has no stored `{name}` output"),
+            )
+        })?;
+    let etag = format!("\"{id}.{name}.{}\"", meta.size);
+    let mut resp = if if_none_match(headers, &etag) {
+        StatusCode::NOT_MODIFIED.into_response()
+    } else {
+        let mut r = Response::new(stream_chunks(
+            state.pool.clone(),
+            id.to_string(),
+            name,
+            &meta,
+        ));
+        r.headers_mut()
+            .insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+        r.headers_mut()
+            .insert(header::CONTENT_LENGTH, HeaderValue::from(meta.size));
+        if let Some(v) = filename
+            .and_then(|f| HeaderValue::from_str(&format!("attachment; filename=\"{f}\"")).ok())
+        {
+            r.headers_mut().insert(header::CONTENT_DISPOSITION, v);
+        }
+        r
+    };
+    let h = resp.headers_mut();
+    if let Ok(v) = HeaderValue::from_str(&etag) {
+        h.insert(header::ETAG, v);
+    }
+    h.insert(
+        header::CACHE_CONTROL,
+        HeaderValue::from_static(CACHE_CONTROL),
+    );
+    h.insert(header::VARY, HeaderValue::from_static("accept"));
+    Ok(resp)
+}
+
+/// `If-None-Match` lists this entity tag (weak comparison, RFC 9110 §13.1.2) or is `*`.
+fn if_none_match(headers: &HeaderMap, etag: &str) -> bool {
+    headers
+        .get_all(header::IF_NONE_MATCH)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .map(|t| t.trim().trim_start_matches("W/"))
+        .any(|t| t == "*" || t == etag)
+}
+
+/// The chunks of one output as a body: one small query per chunk, so a large
+/// result is never held whole in memory.
+fn stream_chunks(pool: sqlx::SqlitePool, id: String, name: &str, meta: &OutputMeta) -> Body {
+    let name = name.to_string();
+    let chunks = meta.chunks;
+    let stream = futures_util::stream::unfold(0i64, move |seq| {
+        let (pool, id, name) = (pool.clone(), id.clone(), name.clone());
+        async move {
+            if seq >= chunks {
+                return None;
+            }
+            let item = match db::output_chunk(&pool, &id, &name, seq).await {
+                Ok(Some(bytes)) => Ok(Bytes::from(bytes)),
+                Ok(None) => Err(std::io::Error::other(format!(
+                    "chunk {seq} of `{name}` of job {id} is missing"
+                ))),
+                Err(e) => Err(std::io::Error::other(e)),
+            };
+            if let Err(e) = &item {
+                tracing::error!(job = %id, %e, "streaming a result failed");
+            }
+            let next = if item.is_ok() { seq + 1 } else { chunks };
+            Some((item, next))
+        }
+    });
+    Body::from_stream(stream)
 }

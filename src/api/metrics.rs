@@ -51,21 +51,74 @@ impl Metrics {
     }
 }
 
-/// Route layer: count every matched request.
-pub async fn track(State(state): State<AppState>, req: Request, next: Next) -> Response {
+/// The route template of a matched request, carried out on its response so the
+/// outer [`track`] layer can label it.
+#[derive(Debug, Clone)]
+pub struct RouteLabel(pub String);
+
+/// Label for requests that matched no route: one series, whatever the path.
+pub const UNMATCHED: &str = "unmatched";
+
+/// Inner layer (inside the router): remember which route answered.
+pub async fn tag_route(req: Request, next: Next) -> Response {
     let route = req
         .extensions()
         .get::<MatchedPath>()
-        .map(|p| p.as_str().to_string())
-        .unwrap_or_else(|| "other".into());
-    let method = req.method().to_string();
+        .map(|p| p.as_str().to_string());
+    let mut resp = next.run(req).await;
+    if let Some(route) = route {
+        resp.extensions_mut().insert(RouteLabel(route));
+    }
+    resp
+}
+
+/// Methods get their own label; anything else (`ZZTOP1`) is `other`.
+fn method_label(m: &axum::http::Method) -> &'static str {
+    use axum::http::Method;
+    match *m {
+        Method::GET => "GET",
+        Method::HEAD => "HEAD",
+        Method::POST => "POST",
+        Method::PUT => "PUT",
+        Method::DELETE => "DELETE",
+        Method::PATCH => "PATCH",
+        Method::OPTIONS => "OPTIONS",
+        _ => "other",
+    }
+}
+
+/// Outer layer: count and log every request with its final status, including
+/// those answered by the layers (413, 408) or by no route at all.
+pub async fn track(
+    State(metrics): State<std::sync::Arc<Metrics>>,
+    req: Request,
+    next: Next,
+) -> Response {
+    let method = method_label(req.method());
+    let request_id = req
+        .headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-")
+        .to_string();
     let start = Instant::now();
     let resp = next.run(req).await;
-    state.metrics.record(
-        &method,
-        &route,
-        resp.status().as_u16(),
-        start.elapsed().as_secs_f64(),
+    let seconds = start.elapsed().as_secs_f64();
+    let route = resp
+        .extensions()
+        .get::<RouteLabel>()
+        .map_or(UNMATCHED, |r| r.0.as_str())
+        .to_string();
+    let status = resp.status().as_u16();
+    metrics.record(method, &route, status, seconds);
+    tracing::info!(
+        target: "dancegraph::request",
+        method,
+        route = %route,
+        status,
+        latency_ms = seconds * 1e3,
+        request_id = %request_id,
+        "request"
     );
     resp
 }
@@ -134,6 +187,29 @@ pub async fn get_metrics(State(state): State<AppState>) -> Result<Response, ApiE
             h.count
         );
     }
+    let _ = writeln!(
+        out,
+        "# HELP dancegraph_job_runs_started_total Job runs this process started."
+    );
+    let _ = writeln!(out, "# TYPE dancegraph_job_runs_started_total counter");
+    let _ = writeln!(
+        out,
+        "dancegraph_job_runs_started_total {}",
+        state
+            .jobs
+            .runs_started
+            .load(std::sync::atomic::Ordering::Relaxed)
+    );
+    let _ = writeln!(
+        out,
+        "# HELP dancegraph_storage_writable 1 while the database can be written."
+    );
+    let _ = writeln!(out, "# TYPE dancegraph_storage_writable gauge");
+    let _ = writeln!(
+        out,
+        "dancegraph_storage_writable {}",
+        u8::from(state.jobs.storage.is_writable())
+    );
     let _ = writeln!(out, "# HELP dancegraph_jobs Jobs in the database by state.");
     let _ = writeln!(out, "# TYPE dancegraph_jobs gauge");
     for (st, n) in crate::jobs::db::counts_by_state(&state.pool).await? {
@@ -144,7 +220,11 @@ pub async fn get_metrics(State(state): State<AppState>) -> Result<Response, ApiE
         "# HELP dancegraph_queue_depth Jobs waiting for a worker."
     );
     let _ = writeln!(out, "# TYPE dancegraph_queue_depth gauge");
-    let _ = writeln!(out, "dancegraph_queue_depth {}", state.jobs.queue_depth());
+    let _ = writeln!(
+        out,
+        "dancegraph_queue_depth {}",
+        state.jobs.queue_depth().await?
+    );
     let _ = writeln!(
         out,
         "# HELP dancegraph_queue_capacity Jobs that may wait before submissions are refused."

@@ -1,5 +1,6 @@
 //! The REST API: one module per group of routes, one table of errors ([`error`]).
 
+pub mod conn;
 pub mod error;
 pub mod generate;
 pub mod graph;
@@ -7,6 +8,7 @@ pub mod health;
 pub mod jobs;
 pub mod metrics;
 pub mod motions;
+pub mod negotiate;
 pub mod openapi;
 
 use std::sync::Arc;
@@ -15,7 +17,7 @@ use axum::http::HeaderMap;
 use sqlx::SqlitePool;
 
 use crate::jobs::{Jobs, LibraryHandle};
-use error::ApiError;
+use error::{ApiError, ErrorCode};
 
 /// Everything a handler needs; cheap to clone.
 #[derive(Clone)]
@@ -44,24 +46,34 @@ pub struct ApiSettings {
 pub fn require_admin(settings: &ApiSettings, headers: &HeaderMap) -> Result<(), ApiError> {
     let Some(expected) = settings.admin_token.as_deref().filter(|t| !t.is_empty()) else {
         return Err(ApiError::new(
-            "library_admin_disabled",
+            ErrorCode::LibraryAdminDisabled,
             "no admin token is configured (DANCEGRAPH_ADMIN_TOKEN), so the library cannot be changed",
         ));
     };
     let given = headers
         .get(axum::http::header::AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "))
-        .map(str::trim);
+        .and_then(bearer_token);
     match given {
         Some(token) if constant_time_eq(token.as_bytes(), expected.as_bytes()) => Ok(()),
         _ => {
-            let mut err =
-                ApiError::new("unauthorized", "send `Authorization: Bearer <admin token>`");
+            let mut err = ApiError::new(
+                ErrorCode::Unauthorized,
+                "send `Authorization: Bearer <admin token>`",
+            );
             err.www_authenticate = true;
             Err(err)
         }
     }
+}
+
+/// The token of `Bearer <token>`; the scheme name is case-insensitive (RFC 9110 §11.1).
+fn bearer_token(value: &str) -> Option<&str> {
+    let (scheme, token) = value.trim().split_once(' ')?;
+    scheme
+        .eq_ignore_ascii_case("bearer")
+        .then(|| token.trim())
+        .filter(|t| !t.is_empty())
 }
 
 fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
@@ -72,5 +84,25 @@ fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
 pub fn query_pairs(uri: &axum::http::Uri) -> Result<Vec<(String, String)>, ApiError> {
     axum::extract::Query::<Vec<(String, String)>>::try_from_uri(uri)
         .map(|q| q.0)
-        .map_err(|e| ApiError::new("bad_request", format!("malformed query string: {e}")))
+        .map_err(|e| {
+            ApiError::new(
+                ErrorCode::BadRequest,
+                format!("malformed query string: {e}"),
+            )
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bearer_scheme_is_case_insensitive() {
+        for v in ["Bearer abc", "bearer abc", "BEARER  abc ", "  bEaReR abc"] {
+            assert_eq!(bearer_token(v), Some("abc"), "{v}");
+        }
+        for v in ["Basic abc", "Bearer", "Bearer  ", "Bearerabc", ""] {
+            assert_eq!(bearer_token(v), None, "{v}");
+        }
+    }
 }

@@ -14,33 +14,25 @@ use axum::Json;
 use serde_json::{json, Value};
 use sqlx::SqlitePool;
 
-use super::error::ApiError;
+use super::error::{ApiError, ErrorCode};
 use super::AppState;
 
 pub type BoxFuture<'a, T> = Pin<Box<dyn Future<Output = T> + Send + 'a>>;
 
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum AdminError {
-    #[error("library administration is not available in this build")]
-    Unavailable,
     #[error("no clip {0}")]
     UnknownClip(i64),
-    /// A bad upload: `code` is the motion error's code (`not_bvh`, `parse_failed`, ...).
+    /// A bad upload or a store failure, with its code (`not_bvh`, `database_error`, ...).
     #[error("{message}")]
-    Input { code: &'static str, message: String },
-    #[error("{message}")]
-    Internal { code: &'static str, message: String },
+    Failed { code: ErrorCode, message: String },
 }
 
 impl From<AdminError> for ApiError {
     fn from(e: AdminError) -> ApiError {
-        match &e {
-            AdminError::Unavailable => ApiError::new("library_admin_unavailable", e.to_string()),
-            AdminError::UnknownClip(_) => ApiError::new("unknown_clip", e.to_string()),
-            AdminError::Input { code, message } => ApiError::pipeline(code, true, message.clone()),
-            AdminError::Internal { code, message } => {
-                ApiError::pipeline(code, false, message.clone())
-            }
+        match e {
+            AdminError::UnknownClip(_) => ApiError::new(ErrorCode::UnknownClip, e.to_string()),
+            AdminError::Failed { code, message } => ApiError::new(code, message),
         }
     }
 }
@@ -76,7 +68,7 @@ pub trait LibraryAdmin: Send + Sync + 'static {
 pub struct StoreAdmin;
 
 fn store_error(e: crate::store::StoreError) -> AdminError {
-    AdminError::Internal {
+    AdminError::Failed {
         code: e.code(),
         message: e.to_string(),
     }
@@ -112,8 +104,7 @@ impl LibraryAdmin for StoreAdmin {
             let params = crate::graph::GraphParams::default();
             match crate::store::ingest(pool, library, vec![source], &params).await {
                 Ok(report) => Ok(serde_json::to_value(report).expect("report serialises")),
-                Err(crate::store::IngestError::Store(e)) => Err(store_error(e)),
-                Err(e) => Err(AdminError::Input {
+                Err(e) => Err(AdminError::Failed {
                     code: e.code(),
                     message: e.to_string(),
                 }),
@@ -182,9 +173,12 @@ pub async fn upload_motion(
         .find(|(k, _)| k == "name")
         .map(|(_, v)| v);
     let (name, bytes) = if mime == "multipart/form-data" {
-        let mut mp = Multipart::from_request(req, &())
-            .await
-            .map_err(|e| ApiError::new("bad_request", format!("malformed multipart body: {e}")))?;
+        let mut mp = Multipart::from_request(req, &()).await.map_err(|e| {
+            ApiError::new(
+                ErrorCode::BadRequest,
+                format!("malformed multipart body: {e}"),
+            )
+        })?;
         let mut found = None;
         while let Some(field) = mp.next_field().await.map_err(|e| multipart_error(e, max))? {
             if field.name() == Some("file") {
@@ -193,15 +187,15 @@ pub async fn upload_motion(
                 found = Some((query_name.clone().or(fname), data.to_vec()));
             }
         }
-        found.ok_or_else(|| ApiError::new("missing_file", "add the BVH as a `file` part"))?
+        found
+            .ok_or_else(|| ApiError::new(ErrorCode::MissingFile, "add the BVH as a `file` part"))?
     } else if matches!(
         mime.as_str(),
         "text/plain" | "application/octet-stream" | "application/x-bvh" | "text/x-bvh"
     ) {
         (query_name, super::generate::read_body(req, max).await?)
     } else {
-        return Err(ApiError::new(
-            "unsupported_media_type",
+        return Err(ApiError::new(ErrorCode::UnsupportedMediaType,
             "send the BVH as text/plain or application/octet-stream (with ?name=), or multipart with a `file` part",
         ));
     };
@@ -211,6 +205,14 @@ pub async fn upload_motion(
         .admin
         .ingest_bvh_bytes(&state.pool, state.library.name(), &name, &bytes)
         .await?;
+    let added = report["added"].as_array().is_some_and(|a| !a.is_empty());
+    if !added {
+        // Same content as a clip in the library (hashed over the BVH text, gzipped or not).
+        return Err(ApiError::new(
+            ErrorCode::DuplicateClip,
+            format!("`{name}` has the same motion as a clip already in the library"),
+        ));
+    }
     reload(&state).await;
     Ok((StatusCode::CREATED, Json(report)).into_response())
 }
@@ -223,7 +225,7 @@ pub async fn delete_motion(
     super::require_admin(&state.settings, &headers)?;
     let id: i64 = id
         .parse()
-        .map_err(|_| ApiError::new("unknown_clip", "clip ids are integers"))?;
+        .map_err(|_| ApiError::new(ErrorCode::UnknownClip, "clip ids are integers"))?;
     state
         .admin
         .delete_clip(&state.pool, state.library.name(), id)
@@ -241,12 +243,12 @@ async fn reload(state: &AppState) {
 fn multipart_error(e: axum::extract::multipart::MultipartError, max: usize) -> ApiError {
     if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
         ApiError::new(
-            "payload_too_large",
+            ErrorCode::PayloadTooLarge,
             format!("uploads are limited to {max} bytes"),
         )
     } else {
         ApiError::new(
-            "bad_request",
+            ErrorCode::BadRequest,
             format!("malformed multipart body: {}", e.body_text()),
         )
     }
@@ -257,7 +259,7 @@ fn clip_name(name: Option<&str>) -> Result<String, ApiError> {
     let name = name.strip_suffix(".bvh").unwrap_or(name);
     if name.is_empty() || name.len() > 200 || name.chars().any(char::is_control) {
         return Err(ApiError::new(
-            "invalid_option",
+            ErrorCode::InvalidOption,
             "give the clip a name (1 to 200 characters): ?name= or the file name",
         ));
     }
@@ -267,11 +269,14 @@ fn clip_name(name: Option<&str>) -> Result<String, ApiError> {
 /// Cheap checks before the parser: size, text, and the `HIERARCHY` keyword.
 fn check_bvh(bytes: &[u8], max: usize) -> Result<(), ApiError> {
     if bytes.is_empty() {
-        return Err(ApiError::new("empty_upload", "the BVH file is empty"));
+        return Err(ApiError::new(
+            ErrorCode::EmptyUpload,
+            "the BVH file is empty",
+        ));
     }
     if bytes.len() > max {
         return Err(ApiError::new(
-            "payload_too_large",
+            ErrorCode::PayloadTooLarge,
             format!("uploads are limited to {max} bytes"),
         ));
     }
@@ -283,7 +288,7 @@ fn check_bvh(bytes: &[u8], max: usize) -> Result<(), ApiError> {
         .starts_with("HIERARCHY")
     {
         return Err(ApiError::new(
-            "not_bvh",
+            ErrorCode::NotBvh,
             "a BVH file starts with `HIERARCHY`",
         ));
     }

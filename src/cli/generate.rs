@@ -55,6 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed: args.seed,
         fps: args.fps,
         format,
+        ..GenerateOptions::default()
     };
     let bar = spinner("loading the motion library");
     let library = runtime()?.block_on(async {
@@ -72,10 +73,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })
     .with_context(|| format!("{}", args.music.display()))?;
     bar.finish_and_clear();
-    let body = match format {
-        OutputFormat::Bvh => generated.bvh.as_bytes(),
-        OutputFormat::Json => generated.json.as_bytes(),
-    };
+    let body = generated
+        .output(format)
+        .with_context(|| format!("the pipeline made no {} output", format.name()))?;
     std::fs::write(&args.output, body)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     if let Some(path) = &args.report {

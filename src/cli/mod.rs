@@ -46,8 +46,11 @@ pub enum Command {
 
 pub fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
-    // symphonia logs its probing of every format at error level: not our errors.
-    crate::telemetry::init("warn,symphonia=off");
+    // `serve` sets up logging itself, in the format its configuration asks for.
+    if !matches!(cli.command, Command::Serve(_)) {
+        let text = crate::telemetry::LogFormat::Text;
+        crate::telemetry::init(crate::telemetry::DEFAULT_FILTER, text);
+    }
     match cli.command {
         Command::Ingest(args) => ingest::run(args),
         Command::AnalyzeMotion(args) => analyze_motion::run(args),

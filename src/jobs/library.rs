@@ -5,12 +5,13 @@ use std::sync::{Arc, RwLock};
 
 use sqlx::SqlitePool;
 
+use crate::error_code::ErrorCode;
 use crate::store::{Library, StoreError};
 
 /// Why no library is available, kept for `/readyz` and failed jobs.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Unavailable {
-    pub code: &'static str,
+    pub code: ErrorCode,
     pub message: String,
 }
 
@@ -26,7 +27,7 @@ impl LibraryHandle {
             name: name.to_string(),
             current: RwLock::new(None),
             error: RwLock::new(Some(Unavailable {
-                code: "library_not_loaded",
+                code: ErrorCode::LibraryNotLoaded,
                 message: "not loaded yet".into(),
             })),
         }
@@ -51,7 +52,7 @@ impl LibraryHandle {
             .unwrap_or_else(|e| e.into_inner())
             .clone()
             .unwrap_or(Unavailable {
-                code: "library_not_loaded",
+                code: ErrorCode::LibraryNotLoaded,
                 message: "not loaded yet".into(),
             }))
     }

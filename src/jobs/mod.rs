@@ -1,23 +1,36 @@
-//! Generation jobs: persisted in SQLite ([`db`]), fed through a bounded queue to a
-//! fixed pool of workers ([`worker`]) that run the CPU-bound pipeline off the async
-//! runtime; old jobs are pruned ([`prune`]).
+//! Generation jobs: persisted in SQLite ([`db`]), claimed under leases by a fixed
+//! pool of workers ([`worker`]) that run the CPU-bound pipeline off the async
+//! runtime; expired leases are recovered and old jobs pruned ([`prune`]).
+//!
+//! The queue is the `jobs` table itself: a worker claims the oldest queued job in
+//! one UPDATE, so a job is never lost between a channel and the database, and
+//! several servers can share one database without taking each other's jobs.
 
 pub mod db;
 pub mod engine;
 pub mod library;
 pub mod prune;
+pub mod storage;
 pub mod worker;
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use sqlx::SqlitePool;
-use tokio::sync::{mpsc, watch};
+use tokio::sync::{watch, Notify};
 
+use crate::cancel::Cancel;
+use crate::error_code::ErrorCode;
 pub use engine::{Engine, Pipeline};
 pub use library::LibraryHandle;
+pub use storage::StorageHealth;
+
+/// Runs a job may start: a job whose server died while running it is run once more.
+pub const MAX_ATTEMPTS: i64 = 2;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -66,16 +79,22 @@ pub enum JobError {
     QueueFull(usize),
     #[error("the server is shutting down")]
     ShuttingDown,
+    #[error("the Idempotency-Key was first used with a different upload or options (job {0})")]
+    KeyReused(String),
+    #[error("the database cannot be written: {0}")]
+    Storage(sqlx::Error),
     #[error("database error: {0}")]
     Sql(#[from] sqlx::Error),
 }
 
 impl JobError {
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            JobError::QueueFull(_) => "queue_full",
-            JobError::ShuttingDown => "shutting_down",
-            JobError::Sql(_) => "database_error",
+            JobError::QueueFull(_) => ErrorCode::QueueFull,
+            JobError::ShuttingDown => ErrorCode::ShuttingDown,
+            JobError::KeyReused(_) => ErrorCode::IdempotencyKeyReused,
+            JobError::Storage(_) => ErrorCode::StorageUnavailable,
+            JobError::Sql(_) => ErrorCode::DatabaseError,
         }
     }
 }
@@ -87,6 +106,19 @@ pub struct NewJob {
     pub input: Vec<u8>,
     pub input_content_type: Option<String>,
     pub idempotency_key: Option<String>,
+}
+
+impl NewJob {
+    /// What an Idempotency-Key stands for: these options and this upload.
+    fn request_hash(&self) -> String {
+        let mut h = Sha256::new();
+        h.update(self.options_json.as_bytes());
+        h.update([0]);
+        h.update(self.input_content_type.as_deref().unwrap_or("").as_bytes());
+        h.update([0]);
+        h.update(&self.input);
+        hex::encode(h.finalize())
+    }
 }
 
 /// What `submit` did: a new job, or the one an earlier request with the same key made.
@@ -135,18 +167,46 @@ pub struct LiveProgress {
     pub progress: f64,
 }
 
+/// A job running in this process.
+struct Running {
+    cancel: Cancel,
+    live: LiveProgress,
+}
+
+/// How long a claim lasts without renewal, and how the workers poll.
+#[derive(Debug, Clone, Copy)]
+pub struct JobTiming {
+    /// A running job's lease; renewed every [`worker::HEARTBEAT`].
+    pub lease: Duration,
+    /// Idle workers look for jobs (other servers', recovered ones) this often.
+    pub poll: Duration,
+}
+
+impl Default for JobTiming {
+    fn default() -> Self {
+        JobTiming {
+            lease: Duration::from_secs(30),
+            poll: Duration::from_secs(1),
+        }
+    }
+}
+
 /// The job service shared by the HTTP handlers and the workers.
 pub struct Jobs {
     pub pool: SqlitePool,
     pub library: Arc<LibraryHandle>,
     pub stages: StageTimings,
+    pub storage: StorageHealth,
+    /// This process's name on the leases it holds.
+    pub owner: String,
+    pub timing: JobTiming,
+    /// Runs started by this process, for `/metrics`.
+    pub runs_started: std::sync::atomic::AtomicU64,
     engine: Arc<dyn Engine>,
     capacity: usize,
-    tx: mpsc::Sender<String>,
-    rx: tokio::sync::Mutex<mpsc::Receiver<String>>,
-    cancels: Mutex<HashMap<String, Arc<AtomicBool>>>,
-    live: Mutex<HashMap<String, LiveProgress>>,
-    shutdown: Arc<AtomicBool>,
+    wake: Notify,
+    running: Mutex<HashMap<String, Running>>,
+    shutdown: AtomicBool,
     shutdown_tx: watch::Sender<bool>,
 }
 
@@ -157,21 +217,22 @@ impl Jobs {
         library: Arc<LibraryHandle>,
         engine: Arc<dyn Engine>,
         capacity: usize,
+        timing: JobTiming,
     ) -> Arc<Jobs> {
-        let capacity = capacity.max(1);
-        let (tx, rx) = mpsc::channel(capacity);
         let (shutdown_tx, _) = watch::channel(false);
         Arc::new(Jobs {
             pool,
             library,
             stages: StageTimings::default(),
+            storage: StorageHealth::default(),
+            owner: uuid::Uuid::new_v4().to_string(),
+            timing,
+            runs_started: Default::default(),
             engine,
-            capacity,
-            tx,
-            rx: tokio::sync::Mutex::new(rx),
-            cancels: Mutex::new(HashMap::new()),
-            live: Mutex::new(HashMap::new()),
-            shutdown: Arc::new(AtomicBool::new(false)),
+            capacity: capacity.max(1),
+            wake: Notify::new(),
+            running: Mutex::new(HashMap::new()),
+            shutdown: AtomicBool::new(false),
             shutdown_tx,
         })
     }
@@ -180,101 +241,159 @@ impl Jobs {
         self.capacity
     }
 
-    /// Jobs waiting in the queue (not yet taken by a worker).
-    pub fn queue_depth(&self) -> usize {
-        self.capacity - self.tx.capacity()
+    /// Jobs waiting for a worker (of any server on this database).
+    pub async fn queue_depth(&self) -> Result<i64, sqlx::Error> {
+        db::queued_count(&self.pool).await
     }
 
     pub fn is_shutting_down(&self) -> bool {
         self.shutdown.load(Ordering::SeqCst)
     }
 
-    /// Persist a job and queue it. A retried request with a known idempotency key
-    /// gets the earlier job back and takes no queue slot.
+    /// Persist a job and wake a worker. A retried request with a known
+    /// idempotency key gets the earlier job back and takes no queue slot; the
+    /// same key with another upload or other options is refused.
     pub async fn submit(&self, job: NewJob) -> Result<Submitted, JobError> {
         if self.is_shutting_down() {
             return Err(JobError::ShuttingDown);
         }
-        if let Some(key) = &job.idempotency_key {
-            if let Some(id) = db::find_by_idempotency_key(&self.pool, key).await? {
-                return Ok(Submitted::Existing(id));
-            }
+        let hash = job.request_hash();
+        if let Some(found) = self.replay(&job, &hash).await? {
+            return Ok(found);
         }
-        // Reserve the slot first so a full queue never leaves an orphan row behind.
-        let permit = self
-            .tx
-            .try_reserve()
-            .map_err(|_| JobError::QueueFull(self.capacity))?;
         let id = uuid::Uuid::new_v4().to_string();
-        match db::insert(&self.pool, &id, &job).await {
-            Ok(()) => {
-                permit.send(id.clone());
+        match db::insert(&self.pool, &id, &job, &hash, self.capacity).await {
+            Ok(true) => {
+                self.storage.wrote();
+                self.wake.notify_one();
                 Ok(Submitted::Created(id))
             }
-            Err(err) if is_unique_violation(&err) => {
-                drop(permit);
-                let key = job.idempotency_key.as_deref().unwrap_or_default();
-                match db::find_by_idempotency_key(&self.pool, key).await? {
-                    Some(id) => Ok(Submitted::Existing(id)),
-                    None => Err(JobError::Sql(err)),
-                }
+            // A concurrent request with the same key may have won the race.
+            Ok(false) => match self.replay(&job, &hash).await? {
+                Some(found) => Ok(found),
+                None => Err(JobError::QueueFull(self.capacity)),
+            },
+            Err(err) if is_unique_violation(&err) => match self.replay(&job, &hash).await? {
+                Some(found) => Ok(found),
+                None => Err(JobError::Sql(err)),
+            },
+            Err(err) if storage::is_storage_error(&err) => {
+                self.storage.failed(&err);
+                Err(JobError::Storage(err))
             }
             Err(err) => Err(JobError::Sql(err)),
         }
     }
 
+    async fn replay(&self, job: &NewJob, hash: &str) -> Result<Option<Submitted>, JobError> {
+        let Some(key) = &job.idempotency_key else {
+            return Ok(None);
+        };
+        match db::find_by_idempotency_key(&self.pool, key).await? {
+            None => Ok(None),
+            Some((id, Some(h))) if h != hash => Err(JobError::KeyReused(id)),
+            Some((id, _)) => Ok(Some(Submitted::Existing(id))),
+        }
+    }
+
     /// Cancel a queued or running job. Returns the state after the call, or `None`
-    /// for an unknown job.
+    /// for an unknown job. A job running here stops within one loop iteration of
+    /// its stage; one running on another server at that server's next heartbeat.
     pub async fn cancel(&self, id: &str) -> Result<Option<JobState>, JobError> {
-        let changed = db::cancel(&self.pool, id).await?;
-        if changed {
-            if let Some(flag) = self
-                .cancels
+        if db::cancel(&self.pool, id).await? {
+            if let Some(r) = self
+                .running
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())
                 .get(id)
             {
-                flag.store(true, Ordering::SeqCst);
+                r.cancel.cancel();
             }
-            self.live
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .remove(id);
+            return Ok(Some(JobState::Cancelled));
         }
         Ok(db::state_of(&self.pool, id).await?)
     }
 
-    /// Latest in-memory progress of a running job.
+    /// Latest in-memory progress of a job running in this process.
     pub fn live_progress(&self, id: &str) -> Option<LiveProgress> {
-        self.live
+        self.running
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .get(id)
-            .cloned()
+            .map(|r| r.live.clone())
     }
 
-    /// Put jobs that were queued or running when the process stopped back in the
-    /// queue, oldest first. Runs in the background: more such jobs than queue slots
-    /// simply wait for the workers.
-    pub async fn recover(self: &Arc<Self>) -> Result<usize, JobError> {
-        let ids = db::requeue_interrupted(&self.pool).await?;
-        let n = ids.len();
-        let tx = self.tx.clone();
-        tokio::spawn(async move {
-            for id in ids {
-                if tx.send(id).await.is_err() {
-                    break;
-                }
-            }
-        });
-        Ok(n)
+    fn set_live(&self, id: &str, live: LiveProgress) {
+        if let Some(r) = self
+            .running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get_mut(id)
+        {
+            r.live = live;
+        }
     }
 
-    /// Ask the workers to stop: running jobs are interrupted through their progress
-    /// callback and go back to `queued`, so they run again after a restart.
+    fn register(&self, id: &str, cancel: Cancel) {
+        if self.is_shutting_down() {
+            cancel.cancel();
+        }
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(
+                id.to_string(),
+                Running {
+                    cancel,
+                    live: LiveProgress {
+                        stage: "starting".into(),
+                        progress: 0.0,
+                    },
+                },
+            );
+    }
+
+    fn unregister(&self, id: &str) {
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .remove(id);
+    }
+
+    /// Jobs whose server died (expired leases): queued again, or failed after
+    /// [`MAX_ATTEMPTS`] runs. Wakes the workers when some came back.
+    pub async fn recover(&self) -> Result<(u64, u64), sqlx::Error> {
+        let (queued, failed) = db::recover_expired(&self.pool, MAX_ATTEMPTS).await?;
+        if queued > 0 || failed > 0 {
+            tracing::warn!(
+                queued,
+                failed,
+                "recovered jobs whose server stopped while running them"
+            );
+        }
+        for _ in 0..queued {
+            self.wake.notify_one();
+        }
+        Ok((queued, failed))
+    }
+
+    /// Ask the workers to stop: running jobs are interrupted inside their stage
+    /// and go back to `queued`, so they run again after a restart.
     pub fn shutdown(&self) {
         self.shutdown.store(true, Ordering::SeqCst);
+        for r in self
+            .running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .values()
+        {
+            r.cancel.cancel();
+        }
         self.shutdown_tx.send_replace(true);
+    }
+
+    pub fn subscribe_shutdown(&self) -> watch::Receiver<bool> {
+        self.shutdown_tx.subscribe()
     }
 }
 

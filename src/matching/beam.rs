@@ -19,7 +19,7 @@ pub struct Candidate {
     pub ssm_difference: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BeamOptions {
     pub beam_width: usize,
     pub per_node: usize,
@@ -27,6 +27,8 @@ pub struct BeamOptions {
     pub threshold: f64,
     pub max_candidates: usize,
     pub parallel: bool,
+    /// Checked once per step: a cancelled search returns no candidates.
+    pub cancel: crate::cancel::Cancel,
 }
 
 impl Default for BeamOptions {
@@ -37,6 +39,7 @@ impl Default for BeamOptions {
             threshold: 0.10,
             max_candidates: 32,
             parallel: true,
+            cancel: Default::default(),
         }
     }
 }
@@ -170,6 +173,9 @@ pub fn beam_search(
         })
         .collect()];
     for t in 1..segments {
+        if opts.cancel.is_cancelled() {
+            return Vec::new();
+        }
         let prev = layers.last().expect("at least one layer");
         let expand = |(pi, s): (usize, &State)| {
             let mut prefix = Vec::with_capacity(t);

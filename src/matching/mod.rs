@@ -24,6 +24,7 @@ pub use normalize::FeatureStats;
 pub use space::{MotionSpace, DEFAULT_CACHE_BYTES};
 pub use ssm::{ssm, ssm_correlation, ssm_difference};
 
+use crate::error_code::ErrorCode;
 use crate::generate::Strategy;
 use crate::graph::MotionGraph;
 
@@ -41,6 +42,8 @@ pub struct MatchOptions {
     pub cache_bytes: usize,
     /// Use rayon inside the search.
     pub parallel: bool,
+    /// Checked once per beam step.
+    pub cancel: crate::cancel::Cancel,
 }
 
 impl Default for MatchOptions {
@@ -53,6 +56,7 @@ impl Default for MatchOptions {
             max_candidates: b.max_candidates,
             cache_bytes: space::DEFAULT_CACHE_BYTES,
             parallel: b.parallel,
+            cancel: b.cancel,
         }
     }
 }
@@ -65,6 +69,7 @@ impl MatchOptions {
             threshold: self.threshold,
             max_candidates: self.max_candidates,
             parallel: self.parallel,
+            cancel: self.cancel.clone(),
         }
     }
 
@@ -124,21 +129,24 @@ pub enum MatchError {
     InvalidOption(String),
     #[error("the motion graph has no path of {segments} segments")]
     NoPath { segments: usize },
+    #[error(transparent)]
+    Cancelled(#[from] crate::cancel::Cancelled),
 }
 
 impl MatchError {
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            MatchError::NoSegments => "no_music_segments",
+            MatchError::NoSegments => ErrorCode::NoMusicSegments,
             MatchError::FeatureLength { .. } | MatchError::NonFiniteFeature { .. } => {
-                "invalid_music_features"
+                ErrorCode::InvalidMusicFeatures
             }
-            MatchError::InvalidStats(_) => "invalid_music_stats",
-            MatchError::EmptyGraph => "empty_library",
-            MatchError::InvalidGraph(_) => "invalid_graph",
-            MatchError::InvalidModel(_) => "invalid_correlation_model",
-            MatchError::InvalidOption(_) => "invalid_option",
-            MatchError::NoPath { .. } => "no_path",
+            MatchError::InvalidStats(_) => ErrorCode::InvalidMusicStats,
+            MatchError::EmptyGraph => ErrorCode::EmptyLibrary,
+            MatchError::InvalidGraph(_) => ErrorCode::InvalidGraph,
+            MatchError::InvalidModel(_) => ErrorCode::InvalidCorrelationModel,
+            MatchError::InvalidOption(_) => ErrorCode::InvalidOption,
+            MatchError::NoPath { .. } => ErrorCode::NoPath,
+            MatchError::Cancelled(_) => ErrorCode::Cancelled,
         }
     }
 }
@@ -203,6 +211,7 @@ pub fn choose_path_in(
         Strategy::Random => Ok(finish(random_walk::random_walk(space, segments, seed)?, 1)),
         Strategy::Matched => {
             let found = beam_search(space, &music_ssm, segments, &opts.beam());
+            opts.cancel.check()?;
             if found.is_empty() {
                 return Err(MatchError::NoPath { segments });
             }

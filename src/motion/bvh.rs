@@ -43,11 +43,16 @@ pub fn load_file(path: &Path) -> Result<Clip, MotionError> {
 
 /// Parses BVH text, or gzipped BVH text, into a [`Clip`].
 pub fn parse_bvh(bytes: &[u8]) -> Result<Clip, MotionError> {
+    parse_text(&decompressed(bytes)?)
+}
+
+/// The BVH text of plain or gzipped bytes (capped at [`MAX_BYTES`] after
+/// decompression): what a clip's content hash is taken over.
+pub fn decompressed(bytes: &[u8]) -> Result<std::borrow::Cow<'_, [u8]>, MotionError> {
     if bytes.starts_with(&GZIP_MAGIC) {
-        let text = gunzip_capped(bytes)?;
-        return parse_text(&text);
+        return gunzip_capped(bytes).map(std::borrow::Cow::Owned);
     }
-    parse_text(bytes)
+    Ok(std::borrow::Cow::Borrowed(bytes))
 }
 
 fn gunzip_capped(bytes: &[u8]) -> Result<Vec<u8>, MotionError> {
@@ -153,32 +158,62 @@ enum Block {
     EndSite(usize),
 }
 
-fn validate_and_read(bytes: &[u8]) -> Result<Clip, MotionError> {
-    let mut lines = Lines::new(bytes);
-    let hier = |line: usize, message: &str| MotionError::BadHierarchy {
+/// Shortest and longest `Frame Time:` accepted: 1 to 1000 frames per second.
+/// Outside that range the durations and frame counts derived from it overflow.
+pub const FRAME_TIME_RANGE: std::ops::RangeInclusive<f64> = 1e-3..=1.0;
+
+fn hier(line: usize, message: &str) -> MotionError {
+    MotionError::BadHierarchy {
         line,
         message: message.to_string(),
-    };
+    }
+}
 
+fn validate_and_read(bytes: &[u8]) -> Result<Clip, MotionError> {
+    let mut lines = Lines::new(bytes);
+    expect_hierarchy_keyword(&mut lines)?;
+    let (joints, last_line) = read_hierarchy(&mut lines)?;
+    let channel_count: usize = joints.iter().map(|j| j.channels.len()).sum();
+    if channel_count == 0 {
+        return Err(hier(last_line, "no joint has channels"));
+    }
+    let (declared, frame_time) = read_motion_header(&mut lines, last_line)?;
+    let values = read_frames(&mut lines, declared, channel_count)?;
+    Ok(Clip {
+        skeleton: Skeleton { joints },
+        frame_time,
+        values,
+    })
+}
+
+fn expect_hierarchy_keyword(lines: &mut Lines<'_>) -> Result<(), MotionError> {
     match lines.next_nonempty() {
-        None => return Err(MotionError::NotBvh("the file is empty".into())),
-        Some((_, l)) if tokens(l).next() == Some(b"HIERARCHY".as_slice()) => {}
+        None => Err(MotionError::NotBvh("the file is empty".into())),
+        Some((_, l)) if tokens(l).next() == Some(b"HIERARCHY".as_slice()) => Ok(()),
         Some((n, l)) => {
             let shown: String = text(l).chars().take(40).collect();
-            return Err(MotionError::NotBvh(format!(
+            Err(MotionError::NotBvh(format!(
                 "line {n} should be HIERARCHY, found {:?}",
                 shown.trim()
-            )));
+            )))
         }
     }
+}
 
-    let mut joints: Vec<Joint> = Vec::new();
-    let mut has_offset: Vec<bool> = Vec::new();
-    let mut stack: Vec<Block> = Vec::new();
-    let mut pending: Option<Block> = None;
-    let mut closed = false;
+/// The joints between `HIERARCHY` and `MOTION`, checked as they come.
+#[derive(Default)]
+struct Hierarchy {
+    joints: Vec<Joint>,
+    has_offset: Vec<bool>,
+    stack: Vec<Block>,
+    pending: Option<Block>,
+    closed: bool,
+}
+
+/// Reads up to and including `MOTION`; returns the joints and the line number reached.
+fn read_hierarchy(lines: &mut Lines<'_>) -> Result<(Vec<Joint>, usize), MotionError> {
+    let mut h = Hierarchy::default();
     let mut last_line = 1;
-
     loop {
         let Some((n, line)) = lines.next_nonempty() else {
             return Err(hier(last_line, "file ends before MOTION"));
@@ -186,160 +221,197 @@ fn validate_and_read(bytes: &[u8]) -> Result<Clip, MotionError> {
         last_line = n;
         let mut toks = tokens(line);
         let first = toks.next().unwrap_or_default();
-        if pending.is_some() && first != b"{" {
+        if h.pending.is_some() && first != b"{" {
             return Err(hier(n, "expected { after a joint or End Site name"));
         }
         match first {
-            b"ROOT" | b"JOINT" => {
-                if closed {
-                    return Err(hier(n, "only one ROOT hierarchy is supported"));
-                }
-                let parent = match (first, stack.last()) {
-                    (b"ROOT", None) if joints.is_empty() => None,
-                    (b"JOINT", Some(Block::Joint(p))) => Some(*p),
-                    _ => return Err(hier(n, "ROOT or JOINT in the wrong place")),
-                };
-                let name: Vec<String> = toks.map(text).collect();
-                if name.is_empty() {
-                    return Err(hier(n, "joint without a name"));
-                }
-                if joints.len() >= MAX_JOINTS {
-                    return Err(hier(n, &format!("more than {MAX_JOINTS} joints")));
-                }
-                joints.push(Joint {
-                    name: name.join(" "),
-                    parent,
-                    offset: [0.0; 3],
-                    channels: Vec::new(),
-                    end_site: None,
-                });
-                has_offset.push(false);
-                pending = Some(Block::Joint(joints.len() - 1));
-            }
-            b"End" => {
-                if toks.next() != Some(b"Site".as_slice()) {
-                    return Err(hier(n, "expected End Site"));
-                }
-                match stack.last() {
-                    Some(Block::Joint(p)) if joints[*p].end_site.is_none() => {
-                        pending = Some(Block::EndSite(*p))
-                    }
-                    _ => return Err(hier(n, "End Site in the wrong place")),
-                }
-            }
-            b"{" => {
-                let Some(b) = pending.take() else {
-                    return Err(hier(n, "unexpected {"));
-                };
-                if stack.len() >= MAX_DEPTH {
-                    return Err(hier(n, "hierarchy nested too deeply"));
-                }
-                stack.push(b);
-            }
-            b"}" => {
-                match stack.pop() {
-                    None => return Err(hier(n, "unbalanced }")),
-                    Some(Block::Joint(j)) if !has_offset[j] => {
-                        return Err(hier(
-                            n,
-                            &format!("joint {:?} has no OFFSET", joints[j].name),
-                        ))
-                    }
-                    Some(Block::EndSite(j)) if joints[j].end_site.is_none() => {
-                        return Err(hier(n, "End Site without OFFSET"))
-                    }
-                    _ => {}
-                }
-                if stack.is_empty() {
-                    closed = true;
-                }
-            }
-            b"OFFSET" => {
-                let vals: Vec<&[u8]> = toks.collect();
-                if vals.len() != 3 {
-                    return Err(hier(
-                        n,
-                        &format!("OFFSET needs 3 numbers, found {}", vals.len()),
-                    ));
-                }
-                let o = [
-                    number(n, vals[0])?,
-                    number(n, vals[1])?,
-                    number(n, vals[2])?,
-                ];
-                match stack.last() {
-                    Some(Block::Joint(j)) => {
-                        joints[*j].offset = o;
-                        has_offset[*j] = true;
-                    }
-                    Some(Block::EndSite(j)) => joints[*j].end_site = Some(o),
-                    None => return Err(hier(n, "OFFSET outside a joint")),
-                }
-            }
-            b"CHANNELS" => {
-                let Some(Block::Joint(j)) = stack.last().copied() else {
-                    return Err(hier(n, "CHANNELS outside a joint"));
-                };
-                if !joints[j].channels.is_empty() {
-                    return Err(hier(n, "second CHANNELS line for one joint"));
-                }
-                let count = toks.next().unwrap_or_default();
-                let count: usize = std::str::from_utf8(count)
-                    .ok()
-                    .and_then(|s| s.parse().ok())
-                    .ok_or_else(|| hier(n, "CHANNELS needs a count"))?;
-                let names: Vec<&[u8]> = toks.collect();
-                if names.len() != count {
-                    return Err(MotionError::BadHierarchy {
-                        line: n,
-                        message: format!(
-                            "joint {:?}: CHANNELS {count} lists {} channels",
-                            joints[j].name,
-                            names.len()
-                        ),
-                    });
-                }
-                let mut chans = Vec::with_capacity(count);
-                for t in names {
-                    let c = channel(t)
-                        .ok_or_else(|| hier(n, &format!("unknown channel {:?}", text(t))))?;
-                    if chans.contains(&c) {
-                        return Err(hier(n, &format!("channel {:?} listed twice", text(t))));
-                    }
-                    chans.push(c);
-                }
-                joints[j].channels = chans;
-            }
-            b"MOTION" => {
-                if !closed {
-                    return Err(hier(n, "MOTION before the hierarchy is closed"));
-                }
-                break;
-            }
-            other => {
-                return Err(hier(n, &format!("unexpected {:?}", text(other))));
-            }
+            b"ROOT" | b"JOINT" => h.joint(n, first, toks)?,
+            b"End" => h.end_site(n, toks)?,
+            b"{" => h.open(n)?,
+            b"}" => h.close(n)?,
+            b"OFFSET" => h.offset(n, toks)?,
+            b"CHANNELS" => h.channels(n, toks)?,
+            b"MOTION" if h.closed => break,
+            b"MOTION" => return Err(hier(n, "MOTION before the hierarchy is closed")),
+            other => return Err(hier(n, &format!("unexpected {:?}", text(other)))),
         }
     }
-    if joints.is_empty() {
+    if h.joints.is_empty() {
         return Err(hier(last_line, "no ROOT joint"));
     }
-    let channel_count: usize = joints.iter().map(|j| j.channels.len()).sum();
-    if channel_count == 0 {
-        return Err(hier(last_line, "no joint has channels"));
+    Ok((h.joints, last_line))
+}
+
+impl Hierarchy {
+    fn joint<'a>(
+        &mut self,
+        n: usize,
+        keyword: &[u8],
+        toks: impl Iterator<Item = &'a [u8]>,
+    ) -> Result<(), MotionError> {
+        if self.closed {
+            return Err(hier(n, "only one ROOT hierarchy is supported"));
+        }
+        let parent = match (keyword, self.stack.last()) {
+            (b"ROOT", None) if self.joints.is_empty() => None,
+            (b"JOINT", Some(Block::Joint(p))) => Some(*p),
+            _ => return Err(hier(n, "ROOT or JOINT in the wrong place")),
+        };
+        let name: Vec<String> = toks.map(text).collect();
+        if name.is_empty() {
+            return Err(hier(n, "joint without a name"));
+        }
+        if self.joints.len() >= MAX_JOINTS {
+            return Err(hier(n, &format!("more than {MAX_JOINTS} joints")));
+        }
+        self.joints.push(Joint {
+            name: name.join(" "),
+            parent,
+            offset: [0.0; 3],
+            channels: Vec::new(),
+            end_site: None,
+        });
+        self.has_offset.push(false);
+        self.pending = Some(Block::Joint(self.joints.len() - 1));
+        Ok(())
     }
 
-    // Frames: N
+    fn end_site<'a>(
+        &mut self,
+        n: usize,
+        mut toks: impl Iterator<Item = &'a [u8]>,
+    ) -> Result<(), MotionError> {
+        if toks.next() != Some(b"Site".as_slice()) {
+            return Err(hier(n, "expected End Site"));
+        }
+        match self.stack.last() {
+            Some(Block::Joint(p)) if self.joints[*p].end_site.is_none() => {
+                self.pending = Some(Block::EndSite(*p));
+                Ok(())
+            }
+            _ => Err(hier(n, "End Site in the wrong place")),
+        }
+    }
+
+    fn open(&mut self, n: usize) -> Result<(), MotionError> {
+        let Some(b) = self.pending.take() else {
+            return Err(hier(n, "unexpected {"));
+        };
+        if self.stack.len() >= MAX_DEPTH {
+            return Err(hier(n, "hierarchy nested too deeply"));
+        }
+        self.stack.push(b);
+        Ok(())
+    }
+
+    fn close(&mut self, n: usize) -> Result<(), MotionError> {
+        match self.stack.pop() {
+            None => return Err(hier(n, "unbalanced }")),
+            Some(Block::Joint(j)) if !self.has_offset[j] => {
+                return Err(hier(
+                    n,
+                    &format!("joint {:?} has no OFFSET", self.joints[j].name),
+                ))
+            }
+            Some(Block::EndSite(j)) if self.joints[j].end_site.is_none() => {
+                return Err(hier(n, "End Site without OFFSET"))
+            }
+            _ => {}
+        }
+        if self.stack.is_empty() {
+            self.closed = true;
+        }
+        Ok(())
+    }
+
+    fn offset<'a>(
+        &mut self,
+        n: usize,
+        toks: impl Iterator<Item = &'a [u8]>,
+    ) -> Result<(), MotionError> {
+        let vals: Vec<&[u8]> = toks.collect();
+        if vals.len() != 3 {
+            return Err(hier(
+                n,
+                &format!("OFFSET needs 3 numbers, found {}", vals.len()),
+            ));
+        }
+        let o = [
+            number(n, vals[0])?,
+            number(n, vals[1])?,
+            number(n, vals[2])?,
+        ];
+        match self.stack.last() {
+            Some(Block::Joint(j)) => {
+                self.joints[*j].offset = o;
+                self.has_offset[*j] = true;
+            }
+            Some(Block::EndSite(j)) => self.joints[*j].end_site = Some(o),
+            None => return Err(hier(n, "OFFSET outside a joint")),
+        }
+        Ok(())
+    }
+
+    fn channels<'a>(
+        &mut self,
+        n: usize,
+        mut toks: impl Iterator<Item = &'a [u8]>,
+    ) -> Result<(), MotionError> {
+        let Some(Block::Joint(j)) = self.stack.last().copied() else {
+            return Err(hier(n, "CHANNELS outside a joint"));
+        };
+        if !self.joints[j].channels.is_empty() {
+            return Err(hier(n, "second CHANNELS line for one joint"));
+        }
+        let count = toks.next().unwrap_or_default();
+        let count: usize = std::str::from_utf8(count)
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .ok_or_else(|| hier(n, "CHANNELS needs a count"))?;
+        let names: Vec<&[u8]> = toks.collect();
+        if names.len() != count {
+            return Err(hier(
+                n,
+                &format!(
+                    "joint {:?}: CHANNELS {count} lists {} channels",
+                    self.joints[j].name,
+                    names.len()
+                ),
+            ));
+        }
+        let mut chans = Vec::with_capacity(count);
+        for t in names {
+            let c = channel(t).ok_or_else(|| hier(n, &format!("unknown channel {:?}", text(t))))?;
+            if chans.contains(&c) {
+                return Err(hier(n, &format!("channel {:?} listed twice", text(t))));
+            }
+            chans.push(c);
+        }
+        self.joints[j].channels = chans;
+        Ok(())
+    }
+}
+
+/// The tokens of a `Frames:` or `Frame Time:` line.
+fn header_tokens(line: &[u8]) -> Vec<&[u8]> {
+    line.split(|b| is_space(*b) || *b == b':')
+        .filter(|t| !t.is_empty())
+        .collect()
+}
+
+/// `Frames: N` and `Frame Time: t`, both bounded.
+fn read_motion_header(
+    lines: &mut Lines<'_>,
+    last_line: usize,
+) -> Result<(usize, f64), MotionError> {
     let (n, line) = lines
         .next_nonempty()
         .ok_or_else(|| hier(last_line, "missing Frames:"))?;
-    let mut toks = line
-        .split(|b| is_space(*b) || *b == b':')
-        .filter(|t| !t.is_empty());
-    if toks.next() != Some(b"Frames".as_slice()) {
+    let toks = header_tokens(line);
+    if toks.first() != Some(&b"Frames".as_slice()) {
         return Err(hier(n, "expected Frames:"));
     }
-    let count_tok = toks.next().unwrap_or_default();
+    let count_tok = toks.get(1).copied().unwrap_or_default();
     let count_str = std::str::from_utf8(count_tok).unwrap_or("");
     if count_str.is_empty() || !count_str.bytes().all(|b| b.is_ascii_digit()) {
         return Err(MotionError::BadNumber {
@@ -356,28 +428,32 @@ fn validate_and_read(bytes: &[u8]) -> Result<Clip, MotionError> {
             limit: MAX_FRAMES,
         });
     }
-    let declared = declared as usize;
 
-    // Frame Time: t
     let (n, line) = lines
         .next_nonempty()
         .ok_or_else(|| hier(n, "missing Frame Time:"))?;
-    let mut toks = line
-        .split(|b| is_space(*b) || *b == b':')
-        .filter(|t| !t.is_empty());
-    if toks.next() != Some(b"Frame".as_slice()) || toks.next() != Some(b"Time".as_slice()) {
+    let toks = header_tokens(line);
+    if toks.first() != Some(&b"Frame".as_slice()) || toks.get(1) != Some(&b"Time".as_slice()) {
         return Err(hier(n, "expected Frame Time:"));
     }
-    let ft_tok = toks.next().unwrap_or_default();
+    let ft_tok = toks.get(2).copied().unwrap_or_default();
     let frame_time = number(n, ft_tok)
         .ok()
-        .filter(|t| *t > 0.0 && *t <= 1.0)
+        .filter(|t| FRAME_TIME_RANGE.contains(t))
         .ok_or_else(|| MotionError::BadFrameTime {
             line: n,
             value: text(ft_tok),
         })?;
+    Ok((declared as usize, frame_time))
+}
 
-    // Data rows. Reserve no more than the remaining text could hold (2 bytes per value at least).
+/// The data rows: exactly `declared` rows of `channel_count` finite numbers.
+fn read_frames(
+    lines: &mut Lines<'_>,
+    declared: usize,
+    channel_count: usize,
+) -> Result<Vec<f64>, MotionError> {
+    // Reserve no more than the remaining text could hold (2 bytes per value at least).
     let cap = declared
         .saturating_mul(channel_count)
         .min(lines.rest.len() / 2 + channel_count);
@@ -424,11 +500,7 @@ fn validate_and_read(bytes: &[u8]) -> Result<Clip, MotionError> {
     if found == 0 {
         return Err(MotionError::NoMotion);
     }
-    Ok(Clip {
-        skeleton: Skeleton { joints },
-        frame_time,
-        values,
-    })
+    Ok(values)
 }
 
 /// Runs `bvh_anim` on text that already passed our checks and requires the same reading.

@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use crate::error_code::ErrorCode;
+
 #[derive(Debug, thiserror::Error)]
 pub enum MotionError {
     // The io error is part of the message, not a `source`, so a printed cause chain shows it once.
@@ -34,9 +36,7 @@ pub enum MotionError {
     BadNumber { line: usize, token: String },
     #[error("line {line}: bad hierarchy: {message}")]
     BadHierarchy { line: usize, message: String },
-    #[error(
-        "line {line}: bad Frame Time {value:?} (must be a positive number of seconds, at most 1)"
-    )]
+    #[error("line {line}: bad Frame Time {value:?} (must be 0.001 to 1 seconds)")]
     BadFrameTime { line: usize, value: String },
     #[error("BVH parser rejected the file: {0}")]
     ParseFailed(String),
@@ -54,24 +54,24 @@ pub enum MotionError {
 
 impl MotionError {
     /// Stable snake_case identifier, for API error bodies.
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            MotionError::Io { .. } => "io",
-            MotionError::NotBvh(_) => "not_bvh",
-            MotionError::BadGzip(_) => "bad_gzip",
-            MotionError::TooLarge { .. } => "too_large",
-            MotionError::TooManyFrames { .. } => "too_many_frames",
-            MotionError::FrameCountMismatch { .. } => "frame_count_mismatch",
-            MotionError::ChannelCountMismatch { .. } => "channel_count_mismatch",
-            MotionError::BadNumber { .. } => "bad_number",
-            MotionError::BadHierarchy { .. } => "bad_hierarchy",
-            MotionError::BadFrameTime { .. } => "bad_frame_time",
-            MotionError::ParseFailed(_) => "parse_failed",
-            MotionError::NoMotion => "no_motion",
-            MotionError::TooShort { .. } => "too_short",
-            MotionError::TopologyMismatch(_) => "topology_mismatch",
-            MotionError::MissingJoints(_) => "missing_joints",
-            MotionError::BadOptions(_) => "bad_options",
+            MotionError::Io { .. } => ErrorCode::Io,
+            MotionError::NotBvh(_) => ErrorCode::NotBvh,
+            MotionError::BadGzip(_) => ErrorCode::BadGzip,
+            MotionError::TooLarge { .. } => ErrorCode::TooLarge,
+            MotionError::TooManyFrames { .. } => ErrorCode::TooManyFrames,
+            MotionError::FrameCountMismatch { .. } => ErrorCode::FrameCountMismatch,
+            MotionError::ChannelCountMismatch { .. } => ErrorCode::ChannelCountMismatch,
+            MotionError::BadNumber { .. } => ErrorCode::BadNumber,
+            MotionError::BadHierarchy { .. } => ErrorCode::BadHierarchy,
+            MotionError::BadFrameTime { .. } => ErrorCode::BadFrameTime,
+            MotionError::ParseFailed(_) => ErrorCode::ParseFailed,
+            MotionError::NoMotion => ErrorCode::NoMotion,
+            MotionError::TooShort { .. } => ErrorCode::TooShort,
+            MotionError::TopologyMismatch(_) => ErrorCode::TopologyMismatch,
+            MotionError::MissingJoints(_) => ErrorCode::MissingJoints,
+            MotionError::BadOptions(_) => ErrorCode::BadOptions,
         }
     }
 }

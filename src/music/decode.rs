@@ -1,11 +1,15 @@
 //! Decoding with symphonia, probed by content; mixed down to mono as it goes.
+//!
+//! Everything a header says (sample rate, channels, length) is untrusted: it is
+//! bounded before anything is allocated, and no buffer is sized from it. The
+//! decoded samples grow with what actually decodes, within a memory budget.
 
 use std::io::Cursor;
 
-use symphonia::core::audio::{AudioBufferRef, SampleBuffer};
-use symphonia::core::codecs::{self, CodecType, DecoderOptions, CODEC_TYPE_NULL};
+use symphonia::core::audio::{AudioBufferRef, SampleBuffer, SignalSpec};
+use symphonia::core::codecs::{self, CodecParameters, CodecType, Decoder, DecoderOptions};
 use symphonia::core::errors::Error as SymError;
-use symphonia::core::formats::FormatOptions;
+use symphonia::core::formats::{FormatOptions, FormatReader, Track};
 use symphonia::core::io::MediaSourceStream;
 use symphonia::core::meta::MetadataOptions;
 use symphonia::core::probe::Hint;
@@ -24,6 +28,14 @@ pub struct Decoded {
 
 /// Below this share of the declared length a cut-off file is refused.
 const MIN_TRUNCATED_SHARE: f64 = 0.5;
+/// Sample rates accepted: telephone speech to the highest studio rate. Outside
+/// them a file is hostile or broken, and the resampler's filter would be huge.
+pub const MIN_SAMPLE_RATE: u32 = 8_000;
+pub const MAX_SAMPLE_RATE: u32 = 384_000;
+/// Memory for the decoded mono samples of one job: 20 minutes at 96 kHz fit.
+pub const DECODE_BUDGET_BYTES: usize = 512 << 20;
+/// Damaged packets tolerated before the first good one.
+const MAX_BAD_PACKETS_FIRST: usize = 64;
 
 pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
     if bytes.is_empty() {
@@ -35,8 +47,30 @@ pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
             limit: limits.max_bytes,
         });
     }
+    let (mut format, track) = open(bytes)?;
+    let declared_s = check_header(&track.codec_params, limits)?;
+    let mut decoder = symphonia::default::get_codecs()
+        .make(&track.codec_params, &DecoderOptions::default())
+        .map_err(|e| match e {
+            SymError::Unsupported(_) => {
+                MusicError::UnsupportedFormat(codec_name(track.codec_params.codec))
+            }
+            other => MusicError::DecodeFailed(other.to_string()),
+        })?;
+    let mut mono = Mono::new(limits);
+    let end = decode_packets(
+        format.as_mut(),
+        decoder.as_mut(),
+        track.id,
+        &mut mono,
+        limits,
+    )?;
+    finish(mono, declared_s, end)
+}
+
+/// Probe the container by its content and pick the first audio track.
+fn open(bytes: &[u8]) -> Result<(Box<dyn FormatReader>, Track), MusicError> {
     let mss = MediaSourceStream::new(Box::new(Cursor::new(bytes.to_vec())), Default::default());
-    // No extension hint: the probe reads the content.
     let probed = symphonia::default::get_probe()
         .format(
             &Hint::new(),
@@ -45,153 +79,225 @@ pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
             &MetadataOptions::default(),
         )
         .map_err(|_| sniff_unsupported(bytes).unwrap_or(MusicError::NotAudio))?;
-    let mut format = probed.format;
-    let track = format
+    let track = probed
+        .format
         .tracks()
         .iter()
-        .find(|t| t.codec_params.codec != CODEC_TYPE_NULL)
+        .find(|t| t.codec_params.codec != codecs::CODEC_TYPE_NULL)
         .ok_or(MusicError::NotAudio)?
         .clone();
-    let params = &track.codec_params;
-    let mut channels = params.channels.map(|c| c.count()).unwrap_or(0);
-    if channels > limits.max_channels {
-        return Err(MusicError::TooManyChannels {
-            channels,
-            limit: limits.max_channels,
-        });
+    Ok((probed.format, track))
+}
+
+/// Bound what the header declares; returns the declared duration, if any.
+fn check_header(params: &CodecParameters, limits: &Limits) -> Result<Option<f64>, MusicError> {
+    let channels = params.channels.map(|c| c.count()).unwrap_or(0);
+    check_channels(channels, limits.max_channels)?;
+    if let Some(rate) = params.sample_rate {
+        check_rate(rate)?;
     }
-    let mut sample_rate = params.sample_rate.unwrap_or(0);
     let declared_s = match (params.n_frames, params.sample_rate) {
-        (Some(n), Some(sr)) if sr > 0 => Some(n as f64 / sr as f64),
+        (Some(n), Some(sr)) => Some(n as f64 / sr as f64),
         _ => None,
     };
-    if let Some(d) = declared_s {
-        if d > limits.max_duration_s {
-            return Err(MusicError::TooLong {
-                duration_s: d,
-                limit_s: limits.max_duration_s,
-            });
-        }
+    if let Some(d) = declared_s.filter(|d| *d > limits.max_duration_s) {
+        return Err(MusicError::TooLong {
+            duration_s: d,
+            limit_s: limits.max_duration_s,
+        });
     }
-    let mut decoder = symphonia::default::get_codecs()
-        .make(params, &DecoderOptions::default())
-        .map_err(|e| match e {
-            SymError::Unsupported(_) => MusicError::UnsupportedFormat(codec_name(params.codec)),
-            other => MusicError::DecodeFailed(other.to_string()),
-        })?;
+    Ok(declared_s)
+}
 
-    let mut samples: Vec<f32> = Vec::with_capacity(
-        declared_s
-            .map(|d| (d * sample_rate as f64) as usize + 4096)
-            .unwrap_or(1 << 20),
-    );
-    let mut sbuf: Option<SampleBuffer<f32>> = None;
-    let mut io_error = false;
-    let mut bad_packets = 0usize;
+fn check_channels(channels: usize, limit: usize) -> Result<(), MusicError> {
+    if channels > limit {
+        return Err(MusicError::TooManyChannels { channels, limit });
+    }
+    Ok(())
+}
+
+fn check_rate(rate: u32) -> Result<(), MusicError> {
+    if (MIN_SAMPLE_RATE..=MAX_SAMPLE_RATE).contains(&rate) {
+        Ok(())
+    } else {
+        Err(MusicError::BadSampleRate {
+            rate: rate.into(),
+            min: MIN_SAMPLE_RATE,
+            max: MAX_SAMPLE_RATE,
+        })
+    }
+}
+
+/// How the packet loop ended.
+#[derive(Debug, Default)]
+struct End {
+    /// The stream broke off with a read error (not a clean end of file).
+    io_error: bool,
+    bad_packets: usize,
+}
+
+fn decode_packets(
+    format: &mut dyn FormatReader,
+    decoder: &mut dyn Decoder,
+    track_id: u32,
+    mono: &mut Mono,
+    limits: &Limits,
+) -> Result<End, MusicError> {
+    let mut end = End::default();
     let mut good_packets = 0usize;
+    let mut sbuf: Option<SampleBuffer<f32>> = None;
     loop {
+        limits.cancel.check()?;
         let packet = match format.next_packet() {
             Ok(p) => p,
             Err(SymError::IoError(e)) => {
-                // End of stream is an UnexpectedEof; truncation is judged below by length.
-                io_error = e.kind() != std::io::ErrorKind::UnexpectedEof;
-                break;
+                // End of stream is an UnexpectedEof; truncation is judged by length.
+                end.io_error = e.kind() != std::io::ErrorKind::UnexpectedEof;
+                return Ok(end);
             }
-            Err(SymError::ResetRequired) => break,
+            Err(SymError::ResetRequired) => return Ok(end),
             Err(SymError::DecodeError(_)) => {
-                bad_packets += 1;
-                if bad_packets > 64 && good_packets == 0 {
+                end.bad_packets += 1;
+                if end.bad_packets > MAX_BAD_PACKETS_FIRST && good_packets == 0 {
                     return Err(MusicError::DecodeFailed(
                         "no packet could be demuxed".into(),
                     ));
                 }
                 continue;
             }
-            Err(e) => {
-                if good_packets == 0 {
-                    return Err(MusicError::DecodeFailed(e.to_string()));
-                }
-                break;
-            }
+            Err(e) if good_packets == 0 => return Err(MusicError::DecodeFailed(e.to_string())),
+            Err(_) => return Ok(end),
         };
-        if packet.track_id() != track.id {
+        if packet.track_id() != track_id {
             continue;
         }
         let buf = match decoder.decode(&packet) {
             Ok(b) => b,
             Err(SymError::DecodeError(_)) => {
                 // A damaged packet: skip it, as players do.
-                bad_packets += 1;
+                end.bad_packets += 1;
                 continue;
             }
-            Err(SymError::IoError(_)) => break,
+            Err(SymError::IoError(_)) => return Ok(end),
             Err(e) => return Err(MusicError::DecodeFailed(e.to_string())),
         };
         good_packets += 1;
-        let spec = *buf.spec();
-        let ch = spec.channels.count();
-        if ch == 0 {
-            continue;
+        mono.push(buf, &mut sbuf)?;
+    }
+}
+
+/// The mono mix-down, growing within the duration limit and the memory budget.
+struct Mono {
+    samples: Vec<f32>,
+    sample_rate: u32,
+    channels: usize,
+    max_channels: usize,
+    max_duration_s: f64,
+}
+
+impl Mono {
+    fn new(limits: &Limits) -> Mono {
+        Mono {
+            samples: Vec::new(),
+            sample_rate: 0,
+            channels: 0,
+            max_channels: limits.max_channels,
+            max_duration_s: limits.max_duration_s,
         }
-        if ch > limits.max_channels {
-            return Err(MusicError::TooManyChannels {
-                channels: ch,
-                limit: limits.max_channels,
+    }
+
+    /// Samples allowed at the current rate.
+    fn cap(&self) -> usize {
+        let by_duration = self.max_duration_s * self.sample_rate as f64;
+        (by_duration as usize).min(DECODE_BUDGET_BYTES / std::mem::size_of::<f32>())
+    }
+
+    /// Make room for `extra` more samples, or refuse them as too long. Growth
+    /// doubles as `Vec` does, but never past the cap.
+    fn reserve(&mut self, extra: usize) -> Result<(), MusicError> {
+        let cap = self.cap();
+        let need = self.samples.len().saturating_add(extra);
+        if need > cap {
+            let rate = self.sample_rate.max(1) as f64;
+            return Err(MusicError::TooLong {
+                duration_s: need as f64 / rate,
+                limit_s: cap as f64 / rate,
             });
         }
-        channels = ch;
-        sample_rate = spec.rate;
+        if need > self.samples.capacity() {
+            let target = need.max(self.samples.capacity() * 2).max(1 << 16).min(cap);
+            self.samples.reserve_exact(target - self.samples.len());
+        }
+        Ok(())
+    }
+
+    fn set_spec(&mut self, spec: &SignalSpec) -> Result<usize, MusicError> {
+        let ch = spec.channels.count();
+        check_channels(ch, self.max_channels)?;
+        check_rate(spec.rate)?;
+        self.channels = ch;
+        self.sample_rate = spec.rate;
+        Ok(ch)
+    }
+
+    fn push(
+        &mut self,
+        buf: AudioBufferRef<'_>,
+        sbuf: &mut Option<SampleBuffer<f32>>,
+    ) -> Result<(), MusicError> {
+        let spec = *buf.spec();
+        if spec.channels.count() == 0 || buf.frames() == 0 {
+            return Ok(());
+        }
+        let ch = self.set_spec(&spec)?;
+        self.reserve(buf.frames())?;
         // Float planes (Vorbis, AAC, MP3) are mixed straight from the decoder's buffer.
         if let AudioBufferRef::F32(planar) = &buf {
             let planes = planar.planes();
             let planes = planes.planes();
-            let start = samples.len();
-            samples.extend_from_slice(planes[0]);
+            let start = self.samples.len();
+            self.samples.extend_from_slice(planes[0]);
             if ch > 1 {
                 let scale = 1.0 / ch as f32;
-                let mixed = &mut samples[start..];
+                let mixed = &mut self.samples[start..];
                 for p in &planes[1..] {
                     for (m, v) in mixed.iter_mut().zip(p.iter()) {
                         *m += v;
                     }
                 }
-                for m in mixed.iter_mut() {
-                    *m *= scale;
-                }
+                mixed.iter_mut().for_each(|m| *m *= scale);
             }
-            if sample_rate > 0 && samples.len() as f64 > limits.max_duration_s * sample_rate as f64
-            {
-                return Err(MusicError::TooLong {
-                    duration_s: samples.len() as f64 / sample_rate as f64,
-                    limit_s: limits.max_duration_s,
-                });
-            }
-            continue;
+            return Ok(());
         }
+        // The decoder's own buffer capacity, already bounded by the codec.
         let need = buf.capacity() as u64;
-        let sb = match &mut sbuf {
+        let sb = match sbuf {
             Some(sb) if sb.capacity() as u64 >= need * ch as u64 => sb,
             _ => sbuf.insert(SampleBuffer::<f32>::new(need, spec)),
         };
         sb.copy_interleaved_ref(buf);
         let inter = sb.samples();
         if ch == 1 {
-            samples.extend_from_slice(inter);
+            self.samples.extend_from_slice(inter);
         } else {
             let scale = 1.0 / ch as f32;
-            samples.extend(
+            self.samples.extend(
                 inter
                     .chunks_exact(ch)
                     .map(|f| f.iter().sum::<f32>() * scale),
             );
         }
-        if sample_rate > 0 && samples.len() as f64 > limits.max_duration_s * sample_rate as f64 {
-            return Err(MusicError::TooLong {
-                duration_s: samples.len() as f64 / sample_rate as f64,
-                limit_s: limits.max_duration_s,
-            });
-        }
+        Ok(())
     }
+}
+
+fn finish(mono: Mono, declared_s: Option<f64>, end: End) -> Result<Decoded, MusicError> {
+    let Mono {
+        mut samples,
+        sample_rate,
+        channels,
+        ..
+    } = mono;
     if samples.is_empty() || sample_rate == 0 {
         if let Some(d) = declared_s.filter(|d| *d > 0.0) {
             return Err(MusicError::Truncated {
@@ -199,7 +305,7 @@ pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
                 declared_s: d,
             });
         }
-        return Err(if bad_packets > 0 {
+        return Err(if end.bad_packets > 0 {
             MusicError::DecodeFailed("no audio could be decoded".into())
         } else {
             MusicError::NotAudio
@@ -208,8 +314,8 @@ pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
     let decoded_s = samples.len() as f64 / sample_rate as f64;
     // Codec delay/padding makes small shortfalls normal; a real cut shows as a gap.
     let truncated = match declared_s {
-        Some(d) => decoded_s < d - 0.25f64.max(0.01 * d) || io_error,
-        None => io_error,
+        Some(d) => decoded_s < d - 0.25f64.max(0.01 * d) || end.io_error,
+        None => end.io_error,
     };
     if truncated {
         let d = declared_s.unwrap_or(decoded_s);
@@ -225,6 +331,7 @@ pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
             "truncated audio: analysing the decodable part"
         );
     }
+    samples.shrink_to_fit();
     Ok(Decoded {
         samples,
         sample_rate,

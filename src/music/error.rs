@@ -1,5 +1,7 @@
 //! One clear error per kind of bad input.
 
+use crate::error_code::ErrorCode;
+
 /// Why a music file could not be analysed. `code()` is stable (HTTP error table).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MusicError {
@@ -23,21 +25,27 @@ pub enum MusicError {
     Silence,
     #[error("no beat found in the music")]
     NoBeat,
+    #[error("unsupported sample rate: {rate} Hz (must be {min} to {max} Hz)")]
+    BadSampleRate { rate: u64, min: u32, max: u32 },
+    #[error(transparent)]
+    Cancelled(#[from] crate::cancel::Cancelled),
 }
 
 impl MusicError {
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
-            MusicError::Empty => "empty",
-            MusicError::TooLarge { .. } => "too_large",
-            MusicError::TooLong { .. } => "too_long",
-            MusicError::TooManyChannels { .. } => "too_many_channels",
-            MusicError::UnsupportedFormat(_) => "unsupported_format",
-            MusicError::NotAudio => "not_audio",
-            MusicError::Truncated { .. } => "truncated",
-            MusicError::DecodeFailed(_) => "decode_failed",
-            MusicError::Silence => "silence",
-            MusicError::NoBeat => "no_beat",
+            MusicError::Empty => ErrorCode::Empty,
+            MusicError::TooLarge { .. } => ErrorCode::TooLarge,
+            MusicError::TooLong { .. } => ErrorCode::TooLong,
+            MusicError::TooManyChannels { .. } => ErrorCode::TooManyChannels,
+            MusicError::UnsupportedFormat(_) => ErrorCode::UnsupportedFormat,
+            MusicError::NotAudio => ErrorCode::NotAudio,
+            MusicError::Truncated { .. } => ErrorCode::Truncated,
+            MusicError::DecodeFailed(_) => ErrorCode::DecodeFailed,
+            MusicError::Silence => ErrorCode::Silence,
+            MusicError::NoBeat => ErrorCode::NoBeat,
+            MusicError::BadSampleRate { .. } => ErrorCode::BadSampleRate,
+            MusicError::Cancelled(_) => ErrorCode::Cancelled,
         }
     }
 }

@@ -67,6 +67,8 @@ pub struct Limits {
     pub max_bytes: usize,
     pub max_duration_s: f64,
     pub max_channels: usize,
+    /// Checked once per decoded packet.
+    pub cancel: crate::cancel::Cancel,
 }
 
 impl Default for Limits {
@@ -75,6 +77,7 @@ impl Default for Limits {
             max_bytes: 64 << 20,
             max_duration_s: 20.0 * 60.0,
             max_channels: 8,
+            cancel: Default::default(),
         }
     }
 }
@@ -86,12 +89,24 @@ pub fn feature_names() -> [&'static str; 30] {
 /// Decode, resample, track beats, cut segments and compute their features.
 /// CPU-bound and synchronous; decoder panics on crafted input become errors.
 pub fn analyze_bytes(bytes: &[u8], limits: &Limits) -> Result<MusicAnalysis, MusicError> {
+    analyze_bytes_noting(bytes, limits).map(|(a, _)| a)
+}
+
+/// [`analyze_bytes`], also saying whether the audio ended before its declared length
+/// (the decodable part was analysed).
+pub fn analyze_bytes_noting(
+    bytes: &[u8],
+    limits: &Limits,
+) -> Result<(MusicAnalysis, bool), MusicError> {
     let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         decode::decode(bytes, limits)
     }))
     .map_err(|_| MusicError::DecodeFailed("the decoder crashed on this file".into()))??;
+    limits.cancel.check()?;
     let mono = resample::resample(&decoded.samples, decoded.sample_rate, SAMPLE_RATE)?;
-    analyze_samples(&mono)
+    drop(decoded.samples);
+    limits.cancel.check()?;
+    Ok((analyze_samples(&mono)?, decoded.truncated))
 }
 
 pub fn analyze_file(path: &Path, limits: &Limits) -> Result<MusicAnalysis, MusicError> {

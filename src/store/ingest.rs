@@ -12,6 +12,7 @@ use super::blob::f64s_to_f32_blob;
 use super::graph::rebuild_graph;
 use super::manifest::ClipMeta;
 use super::StoreError;
+use crate::error_code::ErrorCode;
 use crate::graph::GraphParams;
 use crate::motion::{self, Clip, MotionError, Skeleton};
 
@@ -64,6 +65,8 @@ pub enum IngestError {
     Bundled(String),
     #[error(transparent)]
     Store(#[from] StoreError),
+    #[error("the ingest failed unexpectedly")]
+    Internal,
 }
 
 impl From<sqlx::Error> for IngestError {
@@ -73,13 +76,14 @@ impl From<sqlx::Error> for IngestError {
 }
 
 impl IngestError {
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
             IngestError::Motion { source, .. } => source.code(),
-            IngestError::Topology { .. } => "topology_mismatch",
-            IngestError::NothingGiven => "no_input",
-            IngestError::Bundled(_) => "bundled_library_missing",
+            IngestError::Topology { .. } => ErrorCode::TopologyMismatch,
+            IngestError::NothingGiven => ErrorCode::NoInput,
+            IngestError::Bundled(_) => ErrorCode::BundledLibraryMissing,
             IngestError::Store(e) => e.code(),
+            IngestError::Internal => ErrorCode::InternalError,
         }
     }
 }
@@ -149,7 +153,12 @@ pub async fn ingest(
     let mut fresh = Vec::new();
     let mut already_present = Vec::new();
     for s in sources {
-        let hash = content_hash(&s.bytes);
+        // Over the BVH text, so a clip gzipped or not is the same clip; bytes that
+        // do not decompress fail in the parser below.
+        let hash = match motion::bvh::decompressed(&s.bytes) {
+            Ok(text) => content_hash(&text),
+            Err(_) => content_hash(&s.bytes),
+        };
         if seen.insert(hash.clone()) {
             fresh.push((hash, s));
         } else {
@@ -168,7 +177,11 @@ pub async fn ingest(
         prepare(fresh, library_skeleton, library_unit, &library_name)
     })
     .await
-    .map_err(|e| StoreError::Corrupt(format!("ingest worker failed: {e}")))??;
+    .map_err(|e| {
+        // The panic's text is for the log, never for a client.
+        tracing::error!(error = %e, "ingest worker failed");
+        IngestError::Internal
+    })??;
 
     timings.insert("analysis", clock.elapsed().as_secs_f64() * 1e3);
     let clock = std::time::Instant::now();

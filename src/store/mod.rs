@@ -10,6 +10,7 @@ pub mod sources;
 pub use graph::{delete_clip, library_totals, list_clips, load_library, ClipInfo};
 pub use ingest::{ingest, ClipSource, IngestError, IngestReport, LibraryTotals};
 
+use crate::error_code::ErrorCode;
 use crate::graph::MotionGraph;
 use crate::motion::Skeleton;
 
@@ -74,14 +75,14 @@ pub enum StoreError {
 }
 
 impl StoreError {
-    pub fn code(&self) -> &'static str {
+    pub fn code(&self) -> ErrorCode {
         match self {
             StoreError::Open { .. } | StoreError::Migrate(_) | StoreError::Sql(_) => {
-                "database_error"
+                ErrorCode::DatabaseError
             }
-            StoreError::NoSuchLibrary(_) => "unknown_library",
-            StoreError::EmptyLibrary(_) => "empty_library",
-            StoreError::Corrupt(_) => "database_corrupt",
+            StoreError::NoSuchLibrary(_) => ErrorCode::UnknownLibrary,
+            StoreError::EmptyLibrary(_) => ErrorCode::EmptyLibrary,
+            StoreError::Corrupt(_) => ErrorCode::DatabaseCorrupt,
         }
     }
 }

@@ -53,6 +53,8 @@ pub struct SynthesisOptions {
     pub blend_s: f64,
     /// Pin planted feet after synthesis (`None`: leave the feet as blended).
     pub foot_lock: Option<FootLockOptions>,
+    /// Checked once per output frame.
+    pub cancel: crate::cancel::Cancel,
 }
 
 impl Default for SynthesisOptions {
@@ -60,6 +62,7 @@ impl Default for SynthesisOptions {
         Self {
             blend_s: 1.0 / 3.0,
             foot_lock: Some(FootLockOptions::default()),
+            cancel: Default::default(),
         }
     }
 }
@@ -72,6 +75,8 @@ pub enum SynthesisError {
     NoEdge(usize, usize),
     #[error("output frame rate must be between 1 and 240 fps, got {0}")]
     BadFps(f64),
+    #[error(transparent)]
+    Cancelled(#[from] crate::cancel::Cancelled),
 }
 
 /// Lay `segments` on the time line `[0, duration_s]` at `fps`.
@@ -133,6 +138,7 @@ pub fn synthesize(
         p
     };
     for i in 0..frames {
+        opts.cancel.check()?;
         let t = i as f64 / fps;
         let k = seams.partition_point(|&s| s <= t);
         let mut pose = pose_of(k, t);

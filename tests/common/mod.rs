@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
-use dancegraph::generate::{GenerateError, GenerateOptions, Generated, Progress};
+use dancegraph::generate::{GenerateError, GenerateOptions, Generated, OutputFormat, Progress};
 use dancegraph::jobs::{Engine, Pipeline};
 use dancegraph::startup::{AppState, Config, Service};
 use dancegraph::store::Library;
@@ -300,9 +300,12 @@ impl Engine for StepEngine {
             );
             let json = serde_json::json!({ "frames": music.len(), "seed": opts.seed }).to_string();
             Ok(Generated {
-                bvh,
-                json,
+                outputs: vec![
+                    (OutputFormat::Bvh, bvh.into_bytes()),
+                    (OutputFormat::Json, json.into_bytes()),
+                ],
                 report: serde_json::json!({ "steps": self.steps }).to_string(),
+                warnings: Vec::new(),
             })
         })();
         self.running.fetch_sub(1, SeqCst);
