@@ -8,7 +8,7 @@ info:
     clips for the path that fits the music, then time-warps it onto the beats.
     Poll the job, then download the dance as BVH (or JSON) and its match report.
     Every error is an `application/problem+json` document with a stable `code`
-    (see docs/api.md for the table).
+    (the `ErrorCode` schema; docs/api.md gives each code's status and title).
   license:
     name: MIT
     identifier: MIT
@@ -49,15 +49,19 @@ paths:
                 file:
                   type: string
                   contentMediaType: application/octet-stream
-                  description: The music (WAV, Ogg, FLAC, MP3, AAC/MP4, AIFF, ...). Also accepted as `music` or `audio`.
+                  minLength: 1
+                  description: |
+                    The music (WAV, Ogg, FLAC, MP3, AAC/MP4, AIFF, ...). Also accepted as
+                    `music` or `audio`. Bytes that are no known audio container are
+                    refused with 422 `not_audio`.
                 strategy: { $ref: "#/components/schemas/Strategy" }
                 seed: { type: integer, minimum: 0 }
                 format: { $ref: "#/components/schemas/Format" }
                 fps: { type: number, minimum: 1, maximum: 240 }
           audio/*:
-            schema: { type: string, contentMediaType: audio/* }
+            schema: { type: string, contentMediaType: audio/*, minLength: 1 }
           application/octet-stream:
-            schema: { type: string, contentMediaType: application/octet-stream }
+            schema: { type: string, contentMediaType: application/octet-stream, minLength: 1 }
       responses:
         "202":
           description: The job is queued (or, with a known Idempotency-Key, the earlier job).
@@ -74,7 +78,14 @@ paths:
         "400": { $ref: "#/components/responses/Problem" }
         "413": { $ref: "#/components/responses/Problem" }
         "415": { $ref: "#/components/responses/Problem" }
-        "422": { $ref: "#/components/responses/Problem" }
+        "422":
+          description: |
+            The upload is no known audio container (`not_audio`), or the
+            Idempotency-Key was first used with another upload or other options
+            (`idempotency_key_reused`).
+          content:
+            application/problem+json:
+              schema: { $ref: "#/components/schemas/Problem" }
         "503": { $ref: "#/components/responses/Unavailable" }
   /jobs:
     get:
@@ -87,7 +98,7 @@ paths:
           schema: { type: integer, minimum: 1, maximum: 100, default: 20 }
         - name: offset
           in: query
-          schema: { type: integer, minimum: 0, default: 0 }
+          schema: { type: integer, minimum: 0, maximum: 1000000000, default: 0 }
         - name: state
           in: query
           schema: { $ref: "#/components/schemas/JobState" }
@@ -139,13 +150,16 @@ paths:
         - name: format
           in: query
           schema: { $ref: "#/components/schemas/Format" }
+        - $ref: "#/components/parameters/IfNoneMatch"
       responses:
         "200":
-          description: The dance.
+          description: The dance, streamed.
           headers:
             Content-Disposition:
-              description: "`attachment; filename=\"dance-<id>.bvh\"` for BVH."
+              description: "`attachment; filename=\"dance-<id>.<extension>\"`."
               schema: { type: string }
+            ETag: { $ref: "#/components/headers/ETag" }
+            Cache-Control: { $ref: "#/components/headers/CacheControl" }
           content:
             text/plain:
               schema: { type: string, description: BVH text }
@@ -153,6 +167,8 @@ paths:
               schema: { type: string, description: BVH text }
             application/json:
               schema: { type: object, description: The JSON output format of the generation. }
+        "304": { $ref: "#/components/responses/NotModified" }
+        "400": { $ref: "#/components/responses/Problem" }
         "404": { $ref: "#/components/responses/Problem" }
         "406": { $ref: "#/components/responses/Problem" }
         "409": { $ref: "#/components/responses/Problem" }
@@ -163,12 +179,18 @@ paths:
       tags: [jobs]
       operationId: getReport
       summary: The match report of a finished job
+      parameters:
+        - $ref: "#/components/parameters/IfNoneMatch"
       responses:
         "200":
           description: The report.
+          headers:
+            ETag: { $ref: "#/components/headers/ETag" }
+            Cache-Control: { $ref: "#/components/headers/CacheControl" }
           content:
             application/json:
               schema: { type: object }
+        "304": { $ref: "#/components/responses/NotModified" }
         "404": { $ref: "#/components/responses/Problem" }
         "409": { $ref: "#/components/responses/Problem" }
   /motions:
@@ -196,27 +218,34 @@ paths:
           schema: { type: string, minLength: 1, maxLength: 200 }
       requestBody:
         required: true
+        description: |
+          BVH text, plain or gzipped. Text that is no valid BVH is refused with 422
+          and the parser's code (`not_bvh`, `bad_hierarchy`, `bad_frame_time`, ...).
         content:
           text/plain:
-            schema: { type: string, description: BVH text }
+            schema: { type: string, description: BVH text, minLength: 1 }
           application/octet-stream:
-            schema: { type: string, description: BVH text }
+            schema: { type: string, description: BVH text, minLength: 1 }
           multipart/form-data:
             schema:
               type: object
               required: [file]
               properties:
-                file: { type: string, contentMediaType: application/octet-stream }
+                file: { type: string, contentMediaType: application/octet-stream, minLength: 1 }
       responses:
         "201":
           description: The ingest report.
           content:
             application/json:
               schema: { type: object }
+        "409":
+          description: The same motion is already in the library (`duplicate_clip`).
+          content:
+            application/problem+json:
+              schema: { $ref: "#/components/schemas/Problem" }
         "400": { $ref: "#/components/responses/Problem" }
         "401": { $ref: "#/components/responses/Problem" }
         "403": { $ref: "#/components/responses/Problem" }
-        "409": { $ref: "#/components/responses/Problem" }
         "413": { $ref: "#/components/responses/Problem" }
         "415": { $ref: "#/components/responses/Problem" }
         "422": { $ref: "#/components/responses/Problem" }
@@ -311,7 +340,18 @@ components:
       type: http
       scheme: bearer
       description: The token set with DANCEGRAPH_ADMIN_TOKEN; without one the library routes answer 403.
+  headers:
+    ETag:
+      description: A result never changes; send it back in `If-None-Match` to get 304.
+      schema: { type: string }
+    CacheControl:
+      schema: { type: string }
   parameters:
+    IfNoneMatch:
+      name: If-None-Match
+      in: header
+      description: Entity tags from an earlier answer; a match gets 304 Not Modified.
+      schema: { type: string }
     JobId:
       name: id
       in: path
@@ -340,13 +380,19 @@ components:
       in: query
       schema: { type: number, minimum: 1, maximum: 240, default: 30 }
   responses:
+    NotModified:
+      description: The stored result is the one the client has.
+      headers:
+        ETag: { $ref: "#/components/headers/ETag" }
     Problem:
       description: An error (see `code`).
       content:
         application/problem+json:
           schema: { $ref: "#/components/schemas/Problem" }
     Unavailable:
-      description: Queue full or shutting down; retry after `Retry-After` seconds.
+      description: |
+        Queue full (`queue_full`), shutting down (`shutting_down`) or the database
+        cannot be written (`storage_unavailable`); retry after `Retry-After` seconds.
       headers:
         Retry-After:
           schema: { type: integer }
@@ -362,6 +408,79 @@ components:
       type: string
       enum: [bvh, json]
       default: bvh
+    ErrorCode:
+      type: string
+      description: The stable code of a problem document (docs/api.md gives each one's status and title).
+      enum:
+        - bad_request
+        - empty_upload
+        - missing_file
+        - invalid_option
+        - unknown_option
+        - invalid_idempotency_key
+        - no_input
+        - unauthorized
+        - library_admin_disabled
+        - not_found
+        - unknown_job
+        - unknown_clip
+        - method_not_allowed
+        - not_acceptable
+        - request_timeout
+        - job_not_finished
+        - job_failed
+        - job_cancelled
+        - job_already_finished
+        - duplicate_clip
+        - payload_too_large
+        - uri_too_long
+        - unsupported_media_type
+        - idempotency_key_reused
+        - headers_too_large
+        - empty
+        - too_large
+        - too_long
+        - too_many_channels
+        - bad_sample_rate
+        - unsupported_format
+        - not_audio
+        - truncated
+        - decode_failed
+        - silence
+        - no_beat
+        - no_music_segments
+        - not_bvh
+        - bad_gzip
+        - bad_hierarchy
+        - bad_frame_time
+        - too_many_frames
+        - frame_count_mismatch
+        - channel_count_mismatch
+        - bad_number
+        - parse_failed
+        - no_motion
+        - topology_mismatch
+        - too_short
+        - missing_joints
+        - io
+        - bad_options
+        - cancelled
+        - interrupted
+        - empty_library
+        - unknown_library
+        - library_not_loaded
+        - queue_full
+        - shutting_down
+        - storage_unavailable
+        - no_path
+        - invalid_graph
+        - invalid_music_features
+        - invalid_music_stats
+        - invalid_correlation_model
+        - bundled_library_missing
+        - database_error
+        - database_corrupt
+        - internal_error
     JobState:
       type: string
       enum: [queued, running, succeeded, failed, cancelled]
@@ -373,7 +492,7 @@ components:
         title: { type: string }
         status: { type: integer, minimum: 400, maximum: 599 }
         detail: { type: string }
-        code: { type: string }
+        code: { $ref: "#/components/schemas/ErrorCode" }
     Accepted:
       type: object
       required: [job_id, status_url, result_url]
@@ -404,6 +523,14 @@ components:
         options: { $ref: "#/components/schemas/Options" }
         result_url: { type: string }
         report_url: { type: string }
+        attempts:
+          type: integer
+          minimum: 0
+          description: Runs started; a job whose server stopped while running it is run once more.
+        warnings:
+          type: array
+          items: { type: string }
+          description: What to know about a run that succeeded (e.g. the audio was cut short).
         error: { $ref: "#/components/schemas/Problem" }
     JobList:
       type: object
@@ -436,10 +563,12 @@ components:
         transition_edges: { type: integer, minimum: 0 }
     Readiness:
       type: object
-      required: [ready, database, library, shutting_down, queue_depth]
+      required: [ready, database, writable, library, shutting_down, queue_depth]
       properties:
         ready: { type: boolean }
         database: { type: boolean }
+        writable: { type: boolean, description: The database can be written (false when the disk is full). }
+        storage_error: { type: string }
         library: { type: object }
         shutting_down: { type: boolean }
         queue_depth: { type: integer, minimum: 0 }

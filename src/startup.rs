@@ -184,11 +184,16 @@ pub fn app(state: AppState) -> Router {
 /// Errors made by layers or the router (413, 408, 405, ...) get a problem body too.
 async fn problem_for_bare_errors(resp: Response) -> Response {
     let status = resp.status();
-    let is_problem = resp
+    // A JSON body (a problem, or /readyz's report) is an answer of its own.
+    let has_json = resp
         .headers()
         .get(header::CONTENT_TYPE)
-        .is_some_and(|v| v.as_bytes().starts_with(PROBLEM_JSON.as_bytes()));
-    if !(status.is_client_error() || status.is_server_error()) || is_problem {
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| {
+            let media = v.split(';').next().unwrap_or("").trim();
+            media == "application/json" || media == PROBLEM_JSON
+        });
+    if !(status.is_client_error() || status.is_server_error()) || has_json {
         return resp;
     }
     let code = code_for_status(status);

@@ -34,15 +34,8 @@ async fn upload_poll_download_with_progress() {
     let running = srv.wait_state(&id, "running", T).await;
     assert!(running.get("error").is_none());
     // Progress moves while running and ends at 1.
-    let mut seen = Vec::new();
-    let done = loop {
-        let j = srv.job(&id).await;
-        seen.push(j["progress"].as_f64().unwrap());
-        if j["state"] == "succeeded" {
-            break j;
-        }
-        tokio::time::sleep(Duration::from_millis(30)).await;
-    };
+    let (done, seen) = srv.progress_until_finished(&id, T).await;
+    assert_eq!(done["state"], "succeeded", "{done}");
     assert!(
         seen.iter().any(|p| *p > 0.0 && *p < 1.0),
         "no intermediate progress in {seen:?}"
@@ -123,30 +116,24 @@ async fn upload_poll_download_with_progress() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn workers_bound_concurrency_and_queue_bounds_waiting() {
     let dir = tempfile::tempdir().unwrap();
-    let engine = StepEngine::new(6, Duration::from_millis(50));
+    let engine = StepEngine::new(40, Duration::from_millis(50));
     let srv = spawn_engine(config(&dir.path().join("db.sqlite"), 2, 3), engine.clone()).await;
+    // Two jobs take the two workers...
     let mut ids = Vec::new();
-    for seed in 0..5 {
-        let s = seed.to_string();
-        let resp = srv.post_music(music_fixture(), &[("seed", &s)]).await;
-        if resp.status() == 202 {
-            ids.push(
-                resp.json::<Value>().await.unwrap()["job_id"]
-                    .as_str()
-                    .unwrap()
-                    .to_string(),
-            );
-        } else {
-            let retry = resp.headers().get("retry-after").cloned();
-            assert_problem(resp, 503, "queue_full").await;
-            assert!(retry.is_some(), "503 without Retry-After");
-        }
+    for seed in ["0", "1"] {
+        ids.push(srv.submit(music_fixture(), &[("seed", seed)]).await);
     }
-    // Two running plus three waiting fit; none were refused at that size.
-    assert_eq!(ids.len(), 5);
-    let extra = srv.post_music(music_fixture(), &[]).await;
-    let extra_status = extra.status().as_u16();
-    assert!(extra_status == 202 || extra_status == 503);
+    for id in &ids {
+        srv.wait_state(id, "running", T).await;
+    }
+    // ...three more fill the queue, and the next is refused.
+    for seed in ["2", "3", "4"] {
+        ids.push(srv.submit(music_fixture(), &[("seed", seed)]).await);
+    }
+    let resp = srv.post_music(music_fixture(), &[("seed", "5")]).await;
+    let retry = resp.headers().get("retry-after").cloned();
+    assert_problem(resp, 503, "queue_full").await;
+    assert!(retry.is_some(), "503 without Retry-After");
     for id in &ids {
         assert_eq!(srv.wait_finished(id, T).await["state"], "succeeded");
     }

@@ -25,38 +25,10 @@ pub async fn post_generate(
     req: Request,
 ) -> Result<Response, ApiError> {
     let idempotency_key = idempotency_key(&headers)?;
-    let content_type = headers
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .unwrap_or("")
-        .to_string();
-    let mime = content_type
-        .split(';')
-        .next()
-        .unwrap_or("")
-        .trim()
-        .to_ascii_lowercase();
     let max = state.settings.max_upload_bytes;
-
-    let (music, music_type, pairs) = if mime == "multipart/form-data" {
-        read_multipart(req, max).await?
-    } else if mime.starts_with("audio/") || mime == "application/octet-stream" {
-        let pairs = super::query_pairs(req.uri())?;
-        let body = read_body(req, max).await?;
-        (body, Some(mime.clone()), pairs)
-    } else {
-        return Err(ApiError::new(ErrorCode::UnsupportedMediaType,
-            format!(
-                "send multipart/form-data with a `file` part, or the raw audio with an audio/* content type (got `{}`)",
-                if mime.is_empty() { "none" } else { &mime }
-            ),
-        ));
-    };
-
-    let opts = parse_options(&pairs)?;
-    check_music(&music, max)?;
-
-    let options_json = serde_json::to_string(&opts).map_err(ApiError::internal)?;
+    let upload = read_upload(req, max).await?;
+    let options_json = serde_json::to_string(&upload.options).map_err(ApiError::internal)?;
+    let (music, music_type) = (upload.music, upload.content_type);
     let submitted = state
         .jobs
         .submit(NewJob {
@@ -102,6 +74,51 @@ fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
         ));
     }
     Ok(Some(key.to_string()))
+}
+
+/// A checked upload: the music, its declared type and the options.
+#[derive(Debug)]
+pub struct Upload {
+    pub music: Vec<u8>,
+    pub content_type: Option<String>,
+    pub options: GenerateOptions,
+}
+
+/// Everything `POST /generate` checks before a job exists: the content type,
+/// the multipart structure or raw body, the options, the size and the container.
+pub async fn read_upload(req: Request, max: usize) -> Result<Upload, ApiError> {
+    let mime = req
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("")
+        .split(';')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .to_ascii_lowercase();
+    let (music, content_type, pairs) = if mime == "multipart/form-data" {
+        read_multipart(req, max).await?
+    } else if mime.starts_with("audio/") || mime == "application/octet-stream" {
+        let pairs = super::query_pairs(req.uri())?;
+        let body = read_body(req, max).await?;
+        (body, Some(mime.clone()), pairs)
+    } else {
+        return Err(ApiError::new(
+            ErrorCode::UnsupportedMediaType,
+            format!(
+                "send multipart/form-data with a `file` part, or the raw audio with an audio/* content type (got `{}`)",
+                if mime.is_empty() { "none" } else { &mime }
+            ),
+        ));
+    };
+    let options = parse_options(&pairs)?;
+    check_music(&music, max)?;
+    Ok(Upload {
+        music,
+        content_type,
+        options,
+    })
 }
 
 /// Read a raw body with a hard limit.

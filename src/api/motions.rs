@@ -280,6 +280,10 @@ fn check_bvh(bytes: &[u8], max: usize) -> Result<(), ApiError> {
             format!("uploads are limited to {max} bytes"),
         ));
     }
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        // Gzipped BVH: the parser reads it after decompressing (with a cap).
+        return Ok(());
+    }
     let head = &bytes[..bytes.len().min(64)];
     let text = String::from_utf8_lossy(head);
     if !text

@@ -38,6 +38,16 @@ pub const DECODE_BUDGET_BYTES: usize = 512 << 20;
 const MAX_BAD_PACKETS_FIRST: usize = 64;
 
 pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
+    check_riff_header(bytes, limits)?;
+    // symphonia asserts on some crafted headers (a zero time base, ...): such a
+    // file is broken, not a reason to take the worker down.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        decode_checked(bytes, limits)
+    }))
+    .map_err(|_| MusicError::DecodeFailed("the decoder crashed on this file".into()))?
+}
+
+fn decode_checked(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
     if bytes.is_empty() {
         return Err(MusicError::Empty);
     }
@@ -66,6 +76,37 @@ pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
         limits,
     )?;
     finish(mono, declared_s, end)
+}
+
+/// A WAV's `fmt ` chunk, read before symphonia sees the file: its rate and
+/// channel count are bounded here because the reader builds time bases and
+/// buffers from them. Other containers are checked from their codec parameters.
+fn check_riff_header(bytes: &[u8], limits: &Limits) -> Result<(), MusicError> {
+    if bytes.len() < 12 || &bytes[..4] != b"RIFF" || &bytes[8..12] != b"WAVE" {
+        return Ok(());
+    }
+    let mut off = 12usize;
+    // A handful of chunks precede `fmt ` in real files; sizes are untrusted.
+    for _ in 0..64 {
+        let Some(head) = bytes.get(off..off + 8) else {
+            return Ok(());
+        };
+        let size = u32::from_le_bytes([head[4], head[5], head[6], head[7]]) as usize;
+        if &head[..4] == b"fmt " {
+            let Some(fmt) = bytes.get(off + 8..off + 16) else {
+                return Ok(());
+            };
+            let channels = u16::from_le_bytes([fmt[2], fmt[3]]) as usize;
+            let rate = u32::from_le_bytes([fmt[4], fmt[5], fmt[6], fmt[7]]);
+            check_channels(channels, limits.max_channels)?;
+            return check_rate(rate);
+        }
+        off = match off.checked_add(8 + size + (size & 1)) {
+            Some(next) => next,
+            None => return Ok(()),
+        };
+    }
+    Ok(())
 }
 
 /// Probe the container by its content and pick the first audio track.

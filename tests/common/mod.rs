@@ -181,6 +181,28 @@ impl TestServer {
         resp.json().await.expect("job json")
     }
 
+    /// Poll until the job's progress is strictly between 0 and 1 or it finished;
+    /// returns every progress value seen. Panics after `timeout`.
+    pub async fn progress_until_finished(&self, id: &str, timeout: Duration) -> (Value, Vec<f64>) {
+        let start = Instant::now();
+        let mut seen = Vec::new();
+        loop {
+            let job = self.job(id).await;
+            seen.push(job["progress"].as_f64().unwrap_or(-1.0));
+            if matches!(
+                job["state"].as_str(),
+                Some("succeeded" | "failed" | "cancelled")
+            ) {
+                return (job, seen);
+            }
+            assert!(
+                start.elapsed() < timeout,
+                "job {id} unfinished after {timeout:?}: {job}"
+            );
+            tokio::time::sleep(Duration::from_millis(30)).await;
+        }
+    }
+
     /// Poll until the job has finished; panics after `timeout`.
     pub async fn wait_finished(&self, id: &str, timeout: Duration) -> Value {
         let start = Instant::now();
@@ -243,7 +265,8 @@ pub async fn assert_problem(resp: reqwest::Response, status: u16, code: &str) ->
 
 /// A test engine: walks `steps` stages of `step` each, honouring cancellation,
 /// and returns a small dance derived from the input. Music containing `FAIL`
-/// fails with an invalid option; `PANIC` panics.
+/// fails with an invalid option; `PANIC` panics; `BIG` makes a JSON output of
+/// [`BIG_OUTPUT`] bytes.
 pub struct StepEngine {
     pub steps: usize,
     pub step: Duration,
@@ -298,7 +321,11 @@ impl Engine for StepEngine {
                 music.len(),
                 1.0 / opts.fps
             );
-            let json = serde_json::json!({ "frames": music.len(), "seed": opts.seed }).to_string();
+            let mut json =
+                serde_json::json!({ "frames": music.len(), "seed": opts.seed }).to_string();
+            if music.windows(3).any(|w| w == b"BIG") {
+                json = big_output();
+            }
             Ok(Generated {
                 outputs: vec![
                     (OutputFormat::Bvh, bvh.into_bytes()),
@@ -311,6 +338,20 @@ impl Engine for StepEngine {
         self.running.fetch_sub(1, SeqCst);
         out
     }
+}
+
+/// Size of the JSON output the test engine makes for music containing `BIG`.
+pub const BIG_OUTPUT: usize = 3 * 1024 * 1024 + 17;
+
+/// That output: a JSON string of digits, the same every time.
+pub fn big_output() -> String {
+    let mut s = String::with_capacity(BIG_OUTPUT);
+    s.push('"');
+    while s.len() < BIG_OUTPUT - 1 {
+        s.push(char::from(b'0' + (s.len() % 10) as u8));
+    }
+    s.push('"');
+    s
 }
 
 /// A stand-in library for the test engine (which ignores it).
@@ -333,6 +374,52 @@ pub fn test_library() -> Library {
 
 pub async fn spawn_engine(config: Config, engine: Arc<dyn Engine>) -> TestServer {
     spawn_with(config, engine, |state| state.library.set(test_library())).await
+}
+
+/// Music for the real pipeline: a click on every beat at `bpm` over a quiet tone,
+/// 22 050 Hz mono WAV.
+pub fn click_track(seconds: f64, bpm: f64) -> Vec<u8> {
+    let rate = 22_050u32;
+    let period = (rate as f64 * 60.0 / bpm) as usize;
+    wav(rate, seconds, move |i| {
+        let tone =
+            ((i as f64 * 2.0 * std::f64::consts::PI * 220.0 / rate as f64).sin() * 1500.0) as i16;
+        let phase = i % period;
+        let click = if phase < 400 {
+            (((phase as f64) * 0.9).sin() * 20000.0 * (1.0 - phase as f64 / 400.0)) as i16
+        } else {
+            0
+        };
+        tone.saturating_add(click)
+    })
+}
+
+/// Send `request` on a fresh TCP connection; returns the whole answer as text.
+pub async fn raw_http(base: &str, request: &[u8]) -> String {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let addr = base.trim_start_matches("http://");
+    let mut s = tokio::net::TcpStream::connect(addr).await.expect("connect");
+    // The server may answer and close before it has read everything.
+    let _ = s.write_all(request).await;
+    let mut out = Vec::new();
+    let read = tokio::time::timeout(Duration::from_secs(20), s.read_to_end(&mut out)).await;
+    assert!(read.is_ok(), "no answer within 20 s");
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Set SQLite's page limit on every connection of the pool (all of them are held
+/// at once, so each gets it): 1 makes the database unable to grow, as on a full
+/// disk; a large value lifts the limit.
+pub async fn set_page_limit(pool: &sqlx::SqlitePool, pages: i64) {
+    let mut held = Vec::new();
+    for _ in 0..pool.options().get_max_connections() {
+        let mut conn = pool.acquire().await.expect("connection");
+        sqlx::query(&format!("PRAGMA max_page_count = {pages}"))
+            .execute(&mut *conn)
+            .await
+            .expect("pragma");
+        held.push(conn);
+    }
 }
 
 /// A mono 16-bit PCM WAV of `seconds` at `rate` Hz from `sample(i)`.
