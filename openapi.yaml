@@ -45,6 +45,7 @@ paths:
             schema:
               type: object
               required: [file]
+              additionalProperties: false
               properties:
                 file:
                   type: string
@@ -55,7 +56,7 @@ paths:
                     `music` or `audio`. Bytes that are no known audio container are
                     refused with 422 `not_audio`.
                 strategy: { $ref: "#/components/schemas/Strategy" }
-                seed: { type: integer, minimum: 0 }
+                seed: { type: integer, minimum: 0, maximum: 18446744073709551615 }
                 format: { $ref: "#/components/schemas/Format" }
                 fps: { type: number, minimum: 1, maximum: 240 }
           audio/*:
@@ -214,8 +215,10 @@ paths:
       parameters:
         - name: name
           in: query
-          description: "Clip name (default: the file name of the multipart part)."
-          schema: { type: string, minLength: 1, maxLength: 200 }
+          description: |
+            Clip name (default: the file name of the multipart part, else one made
+            from the content). Control characters are refused.
+          schema: { type: string, maxLength: 200, pattern: "^[^\\u0000-\\u001F\\u007F-\\u009F]*$" }
       requestBody:
         required: true
         description: |
@@ -230,6 +233,7 @@ paths:
             schema:
               type: object
               required: [file]
+              additionalProperties: false
               properties:
                 file: { type: string, contentMediaType: application/octet-stream, minLength: 1 }
       responses:
@@ -370,7 +374,7 @@ components:
     Seed:
       name: seed
       in: query
-      schema: { type: integer, minimum: 0, default: 0 }
+      schema: { type: integer, minimum: 0, maximum: 18446744073709551615, default: 0 }
     Format:
       name: format
       in: query

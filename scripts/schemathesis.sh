@@ -35,7 +35,7 @@ done
 curl -fsS "$BASE/readyz" >/dev/null
 
 run() {
-  timeout 1200 "$ST" run "$BASE/openapi.yaml" --config-file schemathesis.toml \
+  timeout 1200 "$ST" --config-file schemathesis.toml run "$BASE/openapi.yaml" \
     --checks all --max-examples "$EXAMPLES" --seed 2009 "$@"
 }
 echo "== schemathesis, anonymous"

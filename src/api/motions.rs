@@ -199,8 +199,8 @@ pub async fn upload_motion(
             "send the BVH as text/plain or application/octet-stream (with ?name=), or multipart with a `file` part",
         ));
     };
-    let name = clip_name(name.as_deref())?;
     check_bvh(&bytes, max)?;
+    let name = clip_name(name.as_deref(), &bytes)?;
     let report = state
         .admin
         .ingest_bvh_bytes(&state.pool, state.library.name(), &name, &bytes)
@@ -254,14 +254,21 @@ fn multipart_error(e: axum::extract::multipart::MultipartError, max: usize) -> A
     }
 }
 
-fn clip_name(name: Option<&str>) -> Result<String, ApiError> {
+/// The clip's name: `?name=` or the part's file name (without `.bvh`/`.bvh.gz`);
+/// without either, one made from the content, so an unnamed upload still works.
+fn clip_name(name: Option<&str>, bytes: &[u8]) -> Result<String, ApiError> {
     let name = name.map(str::trim).unwrap_or("");
+    let name = name.strip_suffix(".gz").unwrap_or(name);
     let name = name.strip_suffix(".bvh").unwrap_or(name);
-    if name.is_empty() || name.len() > 200 || name.chars().any(char::is_control) {
+    if name.chars().count() > 200 || name.chars().any(char::is_control) {
         return Err(ApiError::new(
             ErrorCode::InvalidOption,
-            "give the clip a name (1 to 200 characters): ?name= or the file name",
+            "a clip name is at most 200 characters, none of them control characters",
         ));
+    }
+    if name.is_empty() {
+        let hash = crate::store::ingest::content_hash(bytes);
+        return Ok(format!("upload-{}", &hash[..12]));
     }
     Ok(name.to_string())
 }
