@@ -411,7 +411,7 @@ pub fn generate(
     progress("done", 1.0);
     let warnings = if truncated {
         vec![
-            "the audio ends before its declared length: the dance covers the decodable part".into(),
+            "the audio ends before its declared length (the file looks cut): the dance covers the decodable part".into(),
         ]
     } else {
         Vec::new()

@@ -613,3 +613,43 @@ async fn a_graceful_stop_interrupts_the_running_stage_and_requeues_the_job() {
     );
     srv.stop().await;
 }
+
+#[test]
+fn a_cut_short_ogg_is_noticed() {
+    use dancegraph::music::{decode, Limits};
+    let full = music_fixture();
+    assert!(
+        !decode::ogg_cut_short(&full),
+        "the whole file ends properly"
+    );
+    let cut = &full[..full.len() * 3 / 10];
+    assert!(decode::ogg_cut_short(cut));
+    let d = decode::decode(cut, &Limits::default()).unwrap();
+    assert!(
+        d.truncated,
+        "decoded {} samples of a cut file",
+        d.samples.len()
+    );
+    assert!(!decode::decode(&full, &Limits::default()).unwrap().truncated);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_on_a_cut_short_ogg_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let srv = spawn_real(config(&seeded_database(dir.path()), 1, 4)).await;
+    let full = music_fixture();
+    let id = srv.submit(full[..full.len() * 3 / 10].to_vec(), &[]).await;
+    let job = srv.wait_finished(&id, GEN).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let warnings = job["warnings"].as_array().unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("declared length")),
+        "{job}"
+    );
+    let whole = srv.submit(full, &[]).await;
+    let job = srv.wait_finished(&whole, GEN).await;
+    assert_eq!(job["warnings"], serde_json::json!([]), "{job}");
+    srv.stop().await;
+}

@@ -68,13 +68,14 @@ fn decode_checked(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> 
             other => MusicError::DecodeFailed(other.to_string()),
         })?;
     let mut mono = Mono::new(limits);
-    let end = decode_packets(
+    let mut end = decode_packets(
         format.as_mut(),
         decoder.as_mut(),
         track.id,
         &mut mono,
         limits,
     )?;
+    end.cut_short = ogg_cut_short(bytes);
     finish(mono, declared_s, end)
 }
 
@@ -174,6 +175,8 @@ fn check_rate(rate: u32) -> Result<(), MusicError> {
 struct End {
     /// The stream broke off with a read error (not a clean end of file).
     io_error: bool,
+    /// The container shows it was cut (an Ogg stream without its last page).
+    cut_short: bool,
     bad_packets: usize,
 }
 
@@ -354,10 +357,8 @@ fn finish(mono: Mono, declared_s: Option<f64>, end: End) -> Result<Decoded, Musi
     }
     let decoded_s = samples.len() as f64 / sample_rate as f64;
     // Codec delay/padding makes small shortfalls normal; a real cut shows as a gap.
-    let truncated = match declared_s {
-        Some(d) => decoded_s < d - 0.25f64.max(0.01 * d) || end.io_error,
-        None => end.io_error,
-    };
+    let short_of_declared = declared_s.is_some_and(|d| decoded_s < d - 0.25f64.max(0.01 * d));
+    let truncated = short_of_declared || end.io_error || end.cut_short;
     if truncated {
         let d = declared_s.unwrap_or(decoded_s);
         if decoded_s < MIN_TRUNCATED_SHARE * d {
@@ -379,6 +380,36 @@ fn finish(mono: Mono, declared_s: Option<f64>, end: End) -> Result<Decoded, Musi
         channels,
         truncated,
     })
+}
+
+/// An Ogg file ends with a complete page flagged end-of-stream; a file cut
+/// anywhere else (the case an Ogg reader cannot tell from a short song, having no
+/// declared length) does not.
+pub fn ogg_cut_short(bytes: &[u8]) -> bool {
+    if !bytes.starts_with(b"OggS") {
+        return false;
+    }
+    // A page is at most 27 + 255 + 255 * 255 bytes: the last one starts in this tail.
+    let tail_start = bytes.len().saturating_sub(27 + 255 + 255 * 255);
+    let Some(at) = bytes[tail_start..]
+        .windows(4)
+        .rposition(|w| w == b"OggS")
+        .map(|i| tail_start + i)
+    else {
+        return true;
+    };
+    let page = &bytes[at..];
+    if page.len() < 27 {
+        return true;
+    }
+    let segments = page[26] as usize;
+    let Some(table) = page.get(27..27 + segments) else {
+        return true;
+    };
+    let body: usize = table.iter().map(|&l| l as usize).sum();
+    let complete = page.len() == 27 + segments + body;
+    let end_of_stream = page[5] & 0x04 != 0;
+    !(complete && end_of_stream)
 }
 
 fn codec_name(codec: CodecType) -> String {
