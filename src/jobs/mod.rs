@@ -266,6 +266,7 @@ impl Jobs {
             Ok(true) => {
                 self.storage.wrote();
                 self.wake.notify_one();
+                tracing::info!(job = %id, "job queued");
                 Ok(Submitted::Created(id))
             }
             // A concurrent request with the same key may have won the race.
