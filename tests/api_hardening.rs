@@ -102,10 +102,13 @@ async fn a_full_disk_refuses_uploads_with_503_and_loses_no_accepted_job() {
     assert_eq!(ready.status(), 503);
     let body: Value = ready.json().await.unwrap();
     assert_eq!(body["writable"], false, "{body}");
-    // The running job cannot store its 3 MiB result: it stays running, retrying.
+    // The running job cannot store its 3 MiB result: it stays running, retrying,
+    // and the server stays not ready all along.
     let start = Instant::now();
     while start.elapsed() < Duration::from_secs(3) {
         assert_eq!(srv.job(&accepted).await["state"], "running");
+        let ready = srv.client.get(srv.url("/readyz")).send().await.unwrap();
+        assert_eq!(ready.status(), 503);
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
 

@@ -42,7 +42,6 @@ async fn worker_loop(jobs: Arc<Jobs>, worker: usize) {
         let wait = match db::claim_next(&jobs.pool, &jobs.owner, lease_ms).await {
             Ok(Some(claimed)) => {
                 backoff = Duration::from_millis(100);
-                jobs.storage.wrote();
                 run_job(&jobs, claimed).await;
                 continue;
             }
@@ -76,10 +75,7 @@ where
     let mut backoff = Duration::from_millis(100);
     loop {
         match op().await {
-            Ok(v) => {
-                jobs.storage.wrote();
-                return Some(v);
-            }
+            Ok(v) => return Some(v),
             Err(err) => {
                 jobs.storage.failed(&err);
                 if start.elapsed() >= patience {
@@ -200,6 +196,10 @@ async fn store_result(jobs: &Arc<Jobs>, id: &str, g: &Generated) {
         db::succeed(&jobs.pool, id, &jobs.owner, &outputs, &g.warnings)
     })
     .await;
+    if done == Some(true) {
+        // New rows were written: the database can grow again.
+        jobs.storage.wrote();
+    }
     match done {
         Some(true) => tracing::info!(job = %id, "job succeeded"),
         Some(false) => tracing::info!(job = %id, "result discarded: the job is no longer ours"),
@@ -264,7 +264,8 @@ async fn compute(
             _ = tick.tick() => {
                 let live = jobs.live_progress(id).unwrap_or(LiveProgress { stage: "starting".into(), progress: 0.0 });
                 match db::heartbeat(&jobs.pool, id, &jobs.owner, &live.stage, live.progress, lease_ms).await {
-                    Ok(true) => jobs.storage.wrote(),
+                    // An in-place update: it says nothing about room to grow.
+                    Ok(true) => {}
                     Ok(false) => {
                         // Cancelled by a request to another server, or our lease was taken.
                         lost = true;
