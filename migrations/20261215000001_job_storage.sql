@@ -66,6 +66,9 @@ ALTER TABLE jobs ADD COLUMN request_hash TEXT;
 -- JSON array of strings: what a client should know about a run that succeeded.
 ALTER TABLE jobs ADD COLUMN warnings_json TEXT;
 CREATE INDEX jobs_running_lease ON jobs(state, lease_expires_ms);
+-- GET /jobs pages newest first (ties by id): read in index order, never sorted.
+CREATE INDEX jobs_page ON jobs(created_at DESC, id);
+CREATE INDEX jobs_state_page ON jobs(state, created_at DESC, id);
 
 -- A scratch table: a write into it tells whether the database can grow.
 CREATE TABLE storage_probe (pad BLOB);
