@@ -189,11 +189,15 @@ async fn finished(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
 }
 
 /// The format and content type to send: `?format=`, else `Accept`, else the job's own.
+/// Only formats stored for the job are offered: a job finished before a format
+/// existed does not have it.
 fn wanted(
     uri: &Uri,
     headers: &HeaderMap,
     default: OutputFormat,
+    stored: &[String],
 ) -> Result<(OutputFormat, &'static str), ApiError> {
+    let has = |f: OutputFormat| stored.iter().any(|s| s == f.name());
     let mut asked = None;
     for (k, v) in super::query_pairs(uri)? {
         if k != "format" {
@@ -205,17 +209,28 @@ fn wanted(
         asked = Some(OutputFormat::parse(&v).ok_or_else(|| bad_param("format", &format_names()))?);
     }
     if let Some(f) = asked {
+        if !has(f) {
+            return Err(ApiError::new(
+                ErrorCode::NotAcceptable,
+                format!("this job has no `{}` output", f.name()),
+            ));
+        }
         return Ok((f, f.media_type()));
     }
     // The job's own format first, then the others, then its bytes as a download.
-    let mut offers: Vec<(OutputFormat, &'static str)> = vec![(default, default.media_type())];
+    let mut offers: Vec<(OutputFormat, &'static str)> = Vec::new();
+    if has(default) {
+        offers.push((default, default.media_type()));
+    }
     offers.extend(
         OutputFormat::all()
             .iter()
-            .filter(|f| **f != default)
+            .filter(|f| **f != default && has(**f))
             .map(|f| (*f, f.media_type())),
     );
-    offers.push((default, "application/octet-stream"));
+    if let Some(&(first, _)) = offers.first() {
+        offers.push((first, "application/octet-stream"));
+    }
     let media: Vec<&str> = offers.iter().map(|(_, m)| *m).collect();
     let accept = headers.get(header::ACCEPT).and_then(|v| v.to_str().ok());
     match super::negotiate::choose(accept, &media) {
@@ -245,7 +260,8 @@ pub async fn get_result(
     let default = serde_json::from_str::<GenerateOptions>(&row.options_json)
         .map(|o| o.format)
         .unwrap_or(OutputFormat::Bvh);
-    let (format, content_type) = wanted(&uri, &headers, default)?;
+    let stored = db::output_names(&state.pool, &id).await?;
+    let (format, content_type) = wanted(&uri, &headers, default, &stored)?;
     let filename = format!("dance-{id}.{}", format.extension());
     stored_output(
         &state,

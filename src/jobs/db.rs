@@ -417,6 +417,14 @@ pub async fn output_meta(
     .transpose()
 }
 
+/// The names of the outputs stored for a job.
+pub async fn output_names(pool: &SqlitePool, id: &str) -> Result<Vec<String>, sqlx::Error> {
+    sqlx::query_scalar("SELECT name FROM job_outputs WHERE job_id = ?")
+        .bind(id)
+        .fetch_all(pool)
+        .await
+}
+
 pub async fn output_chunk(
     pool: &SqlitePool,
     id: &str,
