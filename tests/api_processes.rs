@@ -151,10 +151,16 @@ async fn two_servers_on_one_database_never_take_each_others_jobs() {
     let dir = tempfile::tempdir().unwrap();
     let db = seeded_database(dir.path());
     let a = start(&db, 1, &[], &[]).await;
-    let id = a.submit(click_track(240.0, 118.0)).await;
+    // Fifteen minutes of music: the job outlasts B's start and its first lease checks.
+    let id = a.submit(click_track(900.0, 118.0)).await;
     a.wait(&id, running, GEN).await;
     // B starts while A runs the job, and keeps checking for expired leases.
     let b = start(&db, 1, &[], &[]).await;
+    assert_eq!(
+        b.job(&id).await["state"],
+        "running",
+        "the job ended before B started"
+    );
     let job = a.wait(&id, finished, GEN).await;
     assert_eq!(job["state"], "succeeded", "{job}");
     assert_eq!(job["attempts"], 1, "run once: {job}");
