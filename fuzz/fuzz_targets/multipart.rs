@@ -4,9 +4,16 @@
 
 use libfuzzer_sys::fuzz_target;
 
+/// The boundary catches panics of the parsers it wraps (symphonia, bvh_anim) and
+/// answers with an error, as the service does: only a panic that escapes it, or an
+/// abort, is a crash. libFuzzer's hook would abort on every panic, caught or not.
+fn quiet_caught_panics() {
+    std::panic::set_hook(Box::new(|_| {}));
+}
+
 const MAX: usize = 1 << 20;
 
-fuzz_target!(|data: &[u8]| {
+fuzz_target!(init: quiet_caught_panics(), |data: &[u8]| {
     let rt = tokio::runtime::Builder::new_current_thread()
         .build()
         .expect("runtime");
