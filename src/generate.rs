@@ -228,13 +228,30 @@ pub struct Report {
     pub beat_factor: f64,
     pub library: String,
     pub library_version: i64,
-    pub segments: Vec<crate::synthesis::Placement>,
+    pub segments: Vec<ReportSegment>,
     pub seams_s: Vec<f64>,
     pub ssm_difference: f64,
     pub ssm_correlation: f64,
     pub correlation_cost: f64,
     pub candidates: usize,
     pub timings_ms: std::collections::BTreeMap<String, f64>,
+    /// The music's self-similarity matrix over the dance's 16-beat segments.
+    pub music_ssm: Vec<Vec<f64>>,
+    /// The dance's self-similarity matrix over the same segments.
+    pub motion_ssm: Vec<Vec<f64>>,
+}
+
+/// A placement of the dance and the style of the clip it comes from.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReportSegment {
+    #[serde(flatten)]
+    pub placement: crate::synthesis::Placement,
+    pub style: Option<String>,
+}
+
+/// Rows of a row-major square matrix.
+fn square_rows(m: &[f64], n: usize) -> Vec<Vec<f64>> {
+    m.chunks(n.max(1)).map(<[f64]>::to_vec).collect()
 }
 
 /// The whole pipeline, synchronous and CPU-bound: run it off the async runtime.
@@ -318,13 +335,27 @@ pub fn generate(
         beat_factor: factor,
         library: library.name.clone(),
         library_version: library.version,
-        segments: dance.placements.clone(),
+        segments: dance
+            .placements
+            .iter()
+            .map(|p| ReportSegment {
+                placement: p.clone(),
+                style: library
+                    .graph
+                    .nodes
+                    .get(p.node)
+                    .and_then(|n| library.clips.get(n.clip))
+                    .and_then(|c| c.style.clone()),
+            })
+            .collect(),
         seams_s: dance.seams_s.clone(),
         ssm_difference: matched.ssm_difference,
         ssm_correlation: matched.ssm_correlation,
         correlation_cost: matched.correlation_cost,
         candidates: matched.candidates,
         timings_ms: timings,
+        music_ssm: square_rows(&matched.music_ssm, matched.path.len()),
+        motion_ssm: square_rows(&matched.motion_ssm, matched.path.len()),
     };
     let report = serde_json::to_string_pretty(&report).expect("report serialises");
     progress("done", 1.0);

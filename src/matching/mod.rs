@@ -98,6 +98,10 @@ pub struct MatchResult {
     pub candidates: usize,
     /// Pearson r between the upper triangles of the two SSMs (evaluation).
     pub ssm_correlation: f64,
+    /// The music's self-similarity matrix (Eq. 7), n×n row-major over the segments.
+    pub music_ssm: Vec<f64>,
+    /// The chosen path's motion self-similarity matrix, same layout.
+    pub motion_ssm: Vec<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -197,6 +201,8 @@ pub fn choose_path_in(
             candidates,
             ssm_correlation: ssm_correlation(&music_ssm, &motion_ssm),
             path,
+            music_ssm: music_ssm.clone(),
+            motion_ssm,
         }
     };
     match strategy {
