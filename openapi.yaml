@@ -19,7 +19,58 @@ tags:
   - name: jobs
   - name: library
   - name: operations
+  - name: viewer
 paths:
+  /:
+    get:
+      tags: [viewer]
+      operationId: viewer
+      summary: The web viewer
+      description: |
+        A single page, compiled into the binary: upload a song, follow the job,
+        play the dance in 3D in sync with the song, compare matched and random,
+        see both self-similarity matrices, browse the library. It loads only
+        `/assets/*` and this API (a `Content-Security-Policy` keeps it to this
+        origin). See docs/viewer.md.
+      responses:
+        "200":
+          description: The page.
+          headers:
+            ETag:
+              schema: { type: string }
+          content:
+            text/html:
+              schema: { type: string }
+        "304":
+          description: Unchanged since the `If-None-Match` validator.
+  /assets/{name}:
+    get:
+      tags: [viewer]
+      operationId: viewerAsset
+      summary: A script, style sheet or icon of the viewer (three.js included)
+      parameters:
+        - name: name
+          in: path
+          required: true
+          schema: { type: string, examples: [main.js, three.module.js, style.css] }
+      responses:
+        "200":
+          description: The file.
+          headers:
+            ETag:
+              schema: { type: string }
+          content:
+            text/javascript:
+              schema: { type: string }
+            text/css:
+              schema: { type: string }
+            image/svg+xml:
+              schema: { type: string }
+            text/plain:
+              schema: { type: string }
+        "304":
+          description: Unchanged since the `If-None-Match` validator.
+        "404": { $ref: "#/components/responses/Problem" }
   /generate:
     post:
       tags: [generation]
@@ -171,6 +222,55 @@ paths:
               schema: { type: object }
         "404": { $ref: "#/components/responses/Problem" }
         "409": { $ref: "#/components/responses/Problem" }
+  /jobs/{id}/audio:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobAudio
+      summary: The job's uploaded music, byte for byte
+      description: |
+        The bytes as uploaded, with the upload's `audio/*` content type
+        (`application/octet-stream` when it named none). A single byte range
+        answers `206` with `Content-Range`, so a player can seek; several
+        ranges get the whole file (`200`); a range outside the file is `416`
+        with `Content-Range: bytes */<length>`.
+      parameters:
+        - name: Range
+          in: header
+          schema: { type: string, examples: ["bytes=0-65535", "bytes=-4096"] }
+      responses:
+        "200":
+          description: The whole upload.
+          headers:
+            Accept-Ranges:
+              schema: { type: string, const: bytes }
+          content:
+            audio/*:
+              schema: { type: string, contentMediaType: audio/* }
+            application/octet-stream:
+              schema: { type: string, contentMediaType: application/octet-stream }
+        "206":
+          description: One byte range of the upload.
+          headers:
+            Content-Range:
+              description: "`bytes <first>-<last>/<length>`"
+              schema: { type: string }
+          content:
+            audio/*:
+              schema: { type: string, contentMediaType: audio/* }
+            application/octet-stream:
+              schema: { type: string, contentMediaType: application/octet-stream }
+        "404": { $ref: "#/components/responses/Problem" }
+        "416":
+          description: The range lies outside the upload (`range_not_satisfiable`).
+          headers:
+            Content-Range:
+              description: "`bytes */<length>`"
+              schema: { type: string }
+          content:
+            application/problem+json:
+              schema: { $ref: "#/components/schemas/Problem" }
   /motions:
     get:
       tags: [library]
@@ -238,6 +338,24 @@ paths:
           description: Deleted.
         "401": { $ref: "#/components/responses/Problem" }
         "403": { $ref: "#/components/responses/Problem" }
+        "404": { $ref: "#/components/responses/Problem" }
+        "503": { $ref: "#/components/responses/Problem" }
+  /motions/{id}/bvh:
+    get:
+      tags: [library]
+      operationId: getMotionBvh
+      summary: One library clip as BVH, on the library skeleton as the generator uses it
+      parameters:
+        - name: id
+          in: path
+          required: true
+          schema: { type: integer }
+      responses:
+        "200":
+          description: The clip.
+          content:
+            text/plain:
+              schema: { type: string, description: BVH text }
         "404": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Problem" }
   /graph:

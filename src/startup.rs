@@ -15,6 +15,7 @@ use axum::Router;
 use clap::Parser;
 use tokio::net::TcpListener;
 use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::compression::predicate::{DefaultPredicate, Predicate};
 use tower_http::compression::CompressionLayer;
 use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::limit::RequestBodyLimitLayer;
@@ -137,6 +138,7 @@ pub fn app(state: AppState) -> Router {
         .route("/readyz", get(api::health::readyz))
         .route("/metrics", get(api::metrics::get_metrics))
         .route("/openapi.yaml", get(api::openapi::openapi_yaml))
+        .merge(api::viewer::routes())
         .route_layer(axum::middleware::from_fn_with_state(
             state.clone(),
             api::metrics::track,
@@ -154,7 +156,17 @@ pub fn app(state: AppState) -> Router {
             StatusCode::REQUEST_TIMEOUT,
             timeout,
         ))
-        .layer(CompressionLayer::new());
+        // A body served in byte ranges (the job's audio) goes out as stored.
+        .layer(
+            CompressionLayer::new().compress_when(DefaultPredicate::new().and(
+                |_: StatusCode,
+                 _: axum::http::Version,
+                 h: &axum::http::HeaderMap,
+                 _: &axum::http::Extensions| {
+                    !h.contains_key(header::ACCEPT_RANGES)
+                },
+            )),
+        );
     if let Some(cors) = cors {
         router = router.layer(cors);
     }

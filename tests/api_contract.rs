@@ -137,8 +137,10 @@ impl Checker {
             "{method} {path} answered {status}, not documented: {body}"
         );
         if let Some(content) = documented.get("content").and_then(Value::as_object) {
+            let wildcard = format!("{}/*", media.split('/').next().unwrap_or(""));
             let schema = content
                 .get(&media)
+                .or_else(|| content.get(&wildcard))
                 .unwrap_or_else(|| panic!("{method} {path} {status}: `{media}` not documented"));
             if media.ends_with("json") {
                 let v: Value = serde_json::from_str(&body).expect("JSON body");
@@ -326,6 +328,29 @@ async fn responses_match_the_openapi_document() {
             .0,
         401
     );
+
+    // The viewer: the page, an asset, the job's audio (whole, one range, a
+    // range past the end), a library clip's BVH.
+    for (path, range, want) in [
+        ("/".to_string(), None, 200),
+        ("/assets/main.js".to_string(), None, 200),
+        ("/assets/none.js".to_string(), None, 404),
+        (format!("/jobs/{id}/audio"), None, 200),
+        (format!("/jobs/{id}/audio"), Some("bytes=0-99"), 206),
+        (format!("/jobs/{id}/audio"), Some("bytes=99999999-"), 416),
+        ("/jobs/unknown/audio".to_string(), None, 404),
+        ("/motions/1/bvh".to_string(), None, 404),
+    ] {
+        let mut req = cl.get(u(&path));
+        if let Some(r) = range {
+            req = req.header("range", r);
+        }
+        assert_eq!(
+            c.check("get", req.send().await.unwrap()).await.0,
+            want,
+            "{path} {range:?}"
+        );
+    }
 
     // Queue of one, one slow job running: fill the queue and overflow it.
     let cancel_me = srv.submit(music_fixture(), &[]).await;

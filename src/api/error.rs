@@ -41,6 +41,11 @@ pub const ERROR_TABLE: &[(&str, u16, &str)] = &[
     ("duplicate_clip", 409, "The clip is already in the library"),
     ("payload_too_large", 413, "The upload is too large"),
     ("unsupported_media_type", 415, "Unsupported content type"),
+    (
+        "range_not_satisfiable",
+        416,
+        "The requested range is not satisfiable",
+    ),
     // Music (detected by the worker unless noted)
     ("empty", 422, "The audio is empty"),
     ("too_large", 413, "The file is too large"),

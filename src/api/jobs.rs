@@ -66,7 +66,7 @@ async fn find(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
         .ok_or_else(|| unknown_job(id))
 }
 
-fn unknown_job(id: &str) -> ApiError {
+pub(super) fn unknown_job(id: &str) -> ApiError {
     let shown: String = id.chars().take(64).collect();
     ApiError::new(
         "unknown_job",

@@ -140,6 +140,23 @@ pub async fn result(pool: &SqlitePool, id: &str) -> Result<Option<JobResult>, sq
     .transpose()
 }
 
+/// A job's uploaded audio and its content type; `None` when there is no such job
+/// (a job whose upload is gone gives empty bytes).
+pub async fn load_input(
+    pool: &SqlitePool,
+    id: &str,
+) -> Result<Option<(Vec<u8>, Option<String>)>, sqlx::Error> {
+    let row = sqlx::query("SELECT input, input_content_type FROM jobs WHERE id = ?")
+        .bind(id)
+        .fetch_optional(pool)
+        .await?;
+    row.map(|r| {
+        let input: Option<Vec<u8>> = r.try_get("input")?;
+        Ok((input.unwrap_or_default(), r.try_get("input_content_type")?))
+    })
+    .transpose()
+}
+
 /// Take a queued job for a worker: `None` when it was cancelled (or pruned) meanwhile.
 pub async fn claim(pool: &SqlitePool, id: &str) -> Result<Option<(String, Vec<u8>)>, sqlx::Error> {
     let sql = format!(
