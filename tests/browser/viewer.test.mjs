@@ -33,8 +33,8 @@ const CHROMIUM_FLAGS = [
   '--disable-background-networking', '--disable-component-update', '--disable-sync',
   // WebGL on the CPU: Chromium no longer falls back to SwiftShader by itself.
   '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
-  // No sound card in CI: play into a fake output device, which still runs the media clock.
-  '--autoplay-policy=no-user-gesture-required', '--use-fake-device-for-media-stream',
+  // No audio flags: without a sound card headless Chromium plays into a null
+  // output whose clock still runs, and pressing play is a user gesture.
 ];
 
 const work = mkdtempSync(path.join(tmpdir(), 'dancegraph-viewer-'));
@@ -205,6 +205,12 @@ function frameIntervals(page, ms) {
   }), ms);
 }
 
+/** Mean frame rate, and frames later than 1.5 display periods (16.7 ms at 60 Hz). */
+function frameStats(intervals) {
+  const mean = intervals.reduce((s, x) => s + x, 0) / intervals.length;
+  return { fps: Math.round(10_000 / mean) / 10, late: intervals.filter((x) => x > 25).length, n: intervals.length };
+}
+
 let finishedJob = null;
 
 test('first paint is fast and the page asks no other origin', async () => {
@@ -249,9 +255,15 @@ test('upload a song, play the dance in sync with it, seek, pause and loop', { ti
   measured.result_fetch_ms = session.timings.fetch_ms;
   measured.bvh_parse_ms = session.timings.parse_ms;
   measured.result_shown_ms = session.timings.show_ms;
+  measured.webgl = (await page.evaluate(() => window.dancegraph.webgl())).renderer;
   await waitFor(page, () => window.dancegraph.audio.readyState >= 2, null, 'the song loads');
   const before = await pixels(page, '[data-testid=player]');
   assert.ok(drawnFraction(before) > 0.01, 'the stage shows a figure and a floor');
+
+  // Baseline: how regularly this machine delivers frames when the page draws nothing.
+  const idle = frameStats(await frameIntervals(page, 2000));
+  measured.paused_fps_mean = idle.fps;
+  measured.paused_late_frames = `${idle.late}/${idle.n}`;
 
   // Play: the audio clock advances and the dance follows it.
   await page.getByTestId('play').click();
@@ -262,23 +274,20 @@ test('upload a song, play the dance in sync with it, seek, pause and loop', { ti
   assert.ok(a2 - a1 > 0.8, `audio advanced ${a2 - a1} s in ~1.5 s`);
   measured.sync_playing_max_s = assertInSync(playing, 'while playing');
   measured.sync_between_frames_max_s = Math.max(...playing.map((s) => Math.abs(s.between.audio - s.between.anim)));
-  const intervals = await frameIntervals(page, 3000);
-  const sorted = [...intervals].sort((x, y) => x - y);
-  const median = sorted[Math.floor(sorted.length / 2)];
-  measured.frame_interval_median_ms = median;
-  measured.fps_mean = 1000 / (intervals.reduce((s, x) => s + x, 0) / intervals.length);
-  measured.frames_over_1_5x_median = intervals.filter((x) => x > 1.5 * median).length;
-  measured.frames_measured = intervals.length;
+  const busy = frameStats(await frameIntervals(page, 3000));
+  measured.playing_fps_mean = busy.fps;
+  measured.playing_late_frames = `${busy.late}/${busy.n}`;
+  measured.resolution_scale = (await page.evaluate(() => window.dancegraph.webgl())).scale;
   const later = await pixels(page, '[data-testid=player]');
   const change = changedFraction(before, later);
   measured.canvas_changed_fraction = change;
   assert.ok(change > 0.002, `the canvas changed in ${(100 * change).toFixed(2)} % of its pixels`);
-  await shot(page.locator('#play'), 'viewer-player.png');
-  await shot(page.locator('#explain'), 'viewer-explain.png');
 
   // Pause: both clocks stop together.
   await page.getByTestId('play').click();
   await waitFor(page, () => window.dancegraph.audio.paused, null, 'the audio pauses');
+  await shot(page.locator('#play'), 'viewer-player.png');
+  await shot(page.locator('#explain'), 'viewer-explain.png');
   const p1 = await syncSamples(page, 2, 50);
   await page.waitForTimeout(400);
   const p2 = await syncSamples(page, 2, 50);
@@ -291,6 +300,14 @@ test('upload a song, play the dance in sync with it, seek, pause and loop', { ti
   await seg.click();
   await waitFor(page, (s) => Math.abs(window.dancegraph.animationTime() - s) < 0.05, start, 'the dance seeks with the timeline');
   assertInSync(await syncSamples(page, 3, 50), 'after a seek');
+
+  // Clicking row 1 of the music matrix seeks to segment 1.
+  const seg1 = await page.evaluate(() => window.dancegraph.session().reports[0].segments[1].music_start_s);
+  const map = page.locator('#maps canvas').first();
+  const n = await page.evaluate(() => window.dancegraph.session().reports[0].music_ssm.length);
+  const mapBox = await map.boundingBox();
+  await map.click({ position: { x: mapBox.width / 2, y: (1.5 * mapBox.height) / n } });
+  await waitFor(page, (s) => Math.abs(window.dancegraph.audio.currentTime - s) < 0.05, seg1, 'the matrix seeks');
 
   // Space plays and pauses when focus is outside a control.
   await page.locator('#play-title').click();
@@ -340,7 +357,18 @@ test('the page works at 360 px and restores a job from its link', { timeout: 120
 
 test('matched and random side by side, one song', { timeout: JOB_DEADLINE_MS + 60_000 }, async () => {
   const { page, errors } = await openPage();
-  await page.setInputFiles('input[type=file]', SONG);
+  if (finishedJob) {
+    // Drop the song on the page, as a person would (its bytes fetched back from the first job).
+    await page.evaluate(async (id) => {
+      const bytes = await (await fetch(`/jobs/${id}/audio`)).arrayBuffer();
+      const files = new DataTransfer();
+      files.items.add(new File([bytes], 'dropped-song.ogg', { type: 'audio/ogg' }));
+      document.querySelector('#drop').dispatchEvent(new DragEvent('drop', { dataTransfer: files, bubbles: true, cancelable: true }));
+    }, finishedJob);
+    assert.equal(await page.evaluate(() => document.querySelector('input[type=file]').files[0]?.name), 'dropped-song.ogg');
+  } else {
+    await page.setInputFiles('input[type=file]', SONG);
+  }
   await page.locator('#compare').check();
   await page.getByTestId('generate').click();
   await waitForState(page, 'succeeded');
@@ -355,11 +383,35 @@ test('matched and random side by side, one song', { timeout: JOB_DEADLINE_MS + 6
   const b = await pixels(page, '[data-testid=player-compare]');
   assert.ok(changedFraction(a, b) > 0.002, 'the random dance moves too');
   await page.getByTestId('play').click();
+  await waitFor(page, () => window.dancegraph.audio.paused, null, 'the audio pauses');
   assert.equal(await page.locator('.timeline').count(), 2);
   assert.equal(await page.locator('#maps canvas').count(), 3);
   await shot(page.locator('#play'), 'viewer-compare.png');
   assert.deepEqual(errors, []);
   await page.close();
+});
+
+test('the style control appears only when POST /generate takes a style', { timeout: 60_000 }, async () => {
+  const real = await (await context.request.get(`${base}/openapi.yaml`)).text();
+  const without = real.split('\n').filter((l) => !/\bstyle\b/.test(l)).join('\n');
+  const withStyle = without.replace(/(\n( +)strategy: \{ \$ref: "#\/components\/schemas\/Strategy" \}\n)/,
+    '$1$2style: { type: string, description: "modern, salsa, lambada, charleston or any" }\n');
+  assert.notEqual(withStyle, without, 'the multipart schema lists strategy');
+  for (const [doc, shown] of [[without, false], [withStyle, true]]) {
+    const page = await context.newPage();
+    await page.route(`${base}/openapi.yaml`, (route) => route.fulfill({ body: doc, contentType: 'application/yaml' }));
+    await page.goto(`${base}/`);
+    if (shown) {
+      await page.locator('#style').waitFor();
+      const options = await page.locator('#style option').allTextContents();
+      assert.ok(options.includes('any') && options.includes('salsa'), options.join(','));
+    } else {
+      await page.waitForResponse(`${base}/openapi.yaml`).catch(() => {});
+      await page.waitForTimeout(300);
+      assert.equal(await page.locator('#style-field').isHidden(), true);
+    }
+    await page.close();
+  }
 });
 
 test('the library lists the clips and previews one', { timeout: 60_000 }, async () => {
@@ -374,7 +426,8 @@ test('the library lists the clips and previews one', { timeout: 60_000 }, async 
   await page.waitForTimeout(700);
   const b = await pixels(page, '[data-testid=library-player]');
   assert.ok(drawnFraction(a) > 0.01 && changedFraction(a, b) > 0.002, 'the preview plays');
-  await shot(page.locator('#view-library .card'), 'viewer-library.png');
+  await page.evaluate(() => window.scrollTo(0, 0));
+  await shot(page, 'viewer-library.png');
   assert.deepEqual(errors, []);
   await page.close();
 });

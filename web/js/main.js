@@ -9,7 +9,7 @@
 import { cancelJob, getJSON, getText, postGenerate, ProblemError, urls } from './api.js';
 import { combinedState, follow } from './jobs.js';
 import { parseBvh } from './motion.js';
-import { Stage, webglAvailable } from './player.js';
+import { ResolutionGovernor, Stage, webgl } from './player.js';
 import { Timeline, formatTime } from './timeline.js';
 import { Heatmap, matrixMax } from './heatmap.js';
 import { setupUpload } from './upload.js';
@@ -20,10 +20,12 @@ const audio = $('#audio');
 const playButton = $('#play-button');
 const seek = $('#seek');
 const clock = $('#clock');
-const hasWebgl = webglAvailable();
+const hasWebgl = webgl.available;
 const stages = { main: null, second: null };
 let session = null; // { ids, labels, abort, motions, timelines, heatmaps, duration }
 let seeking = false;
+const governor = new ResolutionGovernor(webgl.software);
+let lastFrame = 0;
 
 // ---- errors ---------------------------------------------------------------
 
@@ -257,9 +259,11 @@ function togglePlay() {
 }
 
 function updateClock(t) {
-  const d = session?.duration ?? 0;
-  clock.textContent = `${formatTime(t)} / ${formatTime(d)}`;
-  if (!seeking) seek.value = String(t);
+  const text = `${formatTime(t)} / ${formatTime(session?.duration ?? 0)}`;
+  // Only touch the DOM on change: this runs every frame.
+  if (clock.textContent !== text) clock.textContent = text;
+  const value = t.toFixed(1);
+  if (!seeking && seek.value !== value) seek.value = value;
 }
 
 playButton.addEventListener('click', togglePlay);
@@ -286,7 +290,13 @@ document.addEventListener('keydown', (e) => {
 
 function frame(now) {
   const s = session;
+  const interval = now - lastFrame;
+  lastFrame = now;
   if (s?.motions && !$('#view-dance').hidden) {
+    // Paused, one frame is drawn: draw it sharp.
+    const scale = audio.paused ? 1 : governor.observe(interval);
+    stages.main?.setScale(scale);
+    stages.second?.setScale(scale);
     const t = audio.currentTime;
     stages.main?.setTime(t);
     if (s.motions.length > 1) stages.second?.setTime(t);
@@ -314,6 +324,8 @@ window.dancegraph = {
   /** Seconds into the dance of the pose on screen (follows audio.currentTime). */
   animationTime: () => (stages.main?.motion ? Math.max(0, stages.main.time) : 0),
   /** The jobs on the page and their reports, for scripts and tests. */
+  /** The WebGL renderer in use, whether it rasterises in software, and the resolution scale now. */
+  webgl: () => ({ ...webgl, scale: governor.scale }),
   session: () => (session
     ? { ids: [...session.ids], labels: [...session.labels], reports: session.reports, timings: session.timings }
     : null),

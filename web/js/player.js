@@ -7,22 +7,34 @@ import { OrbitControls } from './OrbitControls.js';
 
 const FIGURE_HEIGHT_M = 1.7;
 
-export function webglAvailable() {
+/**
+ * Whether WebGL works here, and whether it is a software rasteriser
+ * (SwiftShader, llvmpipe), where multisampling and high pixel ratios cost
+ * whole frames.
+ */
+export const webgl = (() => {
   try {
     const c = document.createElement('canvas');
-    return !!(c.getContext('webgl2') || c.getContext('webgl'));
+    const gl = c.getContext('webgl2') || c.getContext('webgl');
+    if (!gl) return { available: false, software: false, renderer: '' };
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    const renderer = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+    gl.getExtension('WEBGL_lose_context')?.loseContext();
+    return { available: true, software: /swiftshader|llvmpipe|softpipe|software/i.test(renderer), renderer };
   } catch (_) {
-    return false;
+    return { available: false, software: false, renderer: '' };
   }
-}
+})();
 
 export class Stage {
   constructor(canvas, { color = 0xc2410c } = {}) {
     this.canvas = canvas;
     this.color = color;
     // preserveDrawingBuffer: the frame stays readable (tests, screenshots, "save image").
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !webgl.software, preserveDrawingBuffer: true });
+    this.basePixelRatio = webgl.software ? 1 : Math.min(window.devicePixelRatio || 1, 2);
+    this.scale = 1;
+    this.renderer.setPixelRatio(this.basePixelRatio);
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0xebe6dc);
     this.scene.fog = new THREE.Fog(0xebe6dc, 9, 22);
@@ -55,6 +67,14 @@ export class Stage {
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.dirty = true;
+  }
+
+  /** Render at `scale` of the full resolution (see ResolutionGovernor). */
+  setScale(scale) {
+    if (scale === this.scale) return;
+    this.scale = scale;
+    this.renderer.setPixelRatio(this.basePixelRatio * scale);
+    this.resize();
   }
 
   /** Show a Motion (see motion.js), posed at time 0. */
@@ -117,6 +137,42 @@ export class Stage {
     this.renderer.render(this.scene, this.camera);
     this.dirty = false;
     return true;
+  }
+}
+
+/**
+ * Dynamic resolution for software rasterisers, whose cost grows with the
+ * pixel count: when frames come late (a smoothed interval above 1.3 display
+ * periods of 60 Hz) the stages render at a quarter less resolution, down to
+ * half; after 5 s of frames on time they step back up.
+ */
+export class ResolutionGovernor {
+  constructor(enabled) {
+    this.enabled = enabled;
+    this.scale = 1;
+    this.smoothed = 1000 / 60;
+    this.onTime = 0;
+  }
+
+  /** Feed one frame interval (ms) while the dance plays; returns the scale to render at. */
+  observe(intervalMs) {
+    if (!this.enabled || intervalMs > 250) return this.scale; // a hidden tab, not a slow frame
+    this.smoothed = 0.9 * this.smoothed + 0.1 * intervalMs;
+    const period = 1000 / 60;
+    if (this.smoothed > 1.3 * period && this.scale > 0.5) {
+      this.scale = Math.max(0.5, this.scale - 0.25);
+      this.smoothed = period;
+      this.onTime = 0;
+    } else if (this.smoothed < 1.05 * period) {
+      this.onTime += intervalMs;
+      if (this.onTime > 5000 && this.scale < 1) {
+        this.scale = Math.min(1, this.scale + 0.25);
+        this.onTime = 0;
+      }
+    } else {
+      this.onTime = 0;
+    }
+    return this.scale;
   }
 }
 
