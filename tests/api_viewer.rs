@@ -11,6 +11,20 @@ use serde_json::Value;
 
 const GEN: Duration = Duration::from_secs(300);
 
+/// A server whose jobs finish at once (the test engine), on an empty database.
+async fn quick_server(dir: &std::path::Path) -> TestServer {
+    let engine = StepEngine::new(1, Duration::ZERO);
+    spawn_engine(config(&dir.join("db.sqlite"), 1, 4), engine).await
+}
+
+async fn get(srv: &TestServer, path: &str) -> reqwest::Response {
+    srv.client.get(srv.url(path)).send().await.expect("GET")
+}
+
+async fn get_json(srv: &TestServer, path: &str) -> Value {
+    get(srv, path).await.json().await.expect("JSON body")
+}
+
 fn header<'a>(resp: &'a reqwest::Response, name: &str) -> &'a str {
     resp.headers()
         .get(name)
@@ -21,12 +35,8 @@ fn header<'a>(resp: &'a reqwest::Response, name: &str) -> &'a str {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_page_and_its_assets_are_served_from_the_binary() {
     let dir = tempfile::tempdir().unwrap();
-    let srv = spawn_engine(
-        config(&dir.path().join("db.sqlite"), 1, 4),
-        StepEngine::new(1, Duration::ZERO),
-    )
-    .await;
-    let page = srv.client.get(srv.url("/")).send().await.unwrap();
+    let srv = quick_server(dir.path()).await;
+    let page = get(&srv, "/").await;
     assert_eq!(page.status(), 200);
     assert_eq!(header(&page, "content-type"), "text/html; charset=utf-8");
     let csp = header(&page, "content-security-policy").to_string();
@@ -70,12 +80,7 @@ async fn the_page_and_its_assets_are_served_from_the_binary() {
     );
     assert_eq!(header(&three, "content-encoding"), "gzip");
     assert_eq!(header(&three, "x-content-type-options"), "nosniff");
-    let css = srv
-        .client
-        .get(srv.url("/assets/style.css"))
-        .send()
-        .await
-        .unwrap();
+    let css = get(&srv, "/assets/style.css").await;
     assert_eq!(header(&css, "content-type"), "text/css; charset=utf-8");
     assert!(css.text().await.unwrap().contains(":root"));
 
@@ -84,7 +89,7 @@ async fn the_page_and_its_assets_are_served_from_the_binary() {
         "/assets/..%2FCargo.toml",
         "/assets/js%2Fmain.js",
     ] {
-        let resp = srv.client.get(srv.url(missing)).send().await.unwrap();
+        let resp = get(&srv, missing).await;
         assert_problem(resp, 404, "not_found").await;
     }
     srv.stop().await;
@@ -93,16 +98,12 @@ async fn the_page_and_its_assets_are_served_from_the_binary() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_jobs_audio_is_the_upload_with_byte_ranges() {
     let dir = tempfile::tempdir().unwrap();
-    let srv = spawn_engine(
-        config(&dir.path().join("db.sqlite"), 1, 4),
-        StepEngine::new(1, Duration::ZERO),
-    )
-    .await;
+    let srv = quick_server(dir.path()).await;
     let music = music_fixture();
     let len = music.len();
     let id = srv.submit(music.clone(), &[]).await;
     let audio = srv.url(&format!("/jobs/{id}/audio"));
-    let get = |range: Option<&str>| {
+    let ranged = |range: Option<&str>| {
         let mut req = srv.client.get(&audio).header("accept-encoding", "gzip");
         if let Some(r) = range {
             req = req.header("range", r);
@@ -110,7 +111,7 @@ async fn a_jobs_audio_is_the_upload_with_byte_ranges() {
         req.send()
     };
 
-    let whole = get(None).await.unwrap();
+    let whole = ranged(None).await.unwrap();
     assert_eq!(whole.status(), 200);
     assert_eq!(header(&whole, "content-type"), "audio/ogg");
     assert_eq!(header(&whole, "accept-ranges"), "bytes");
@@ -118,7 +119,7 @@ async fn a_jobs_audio_is_the_upload_with_byte_ranges() {
     assert_eq!(header(&whole, "content-encoding"), "");
     assert_eq!(whole.bytes().await.unwrap().as_ref(), music.as_slice());
 
-    let part = get(Some("bytes=100-1099")).await.unwrap();
+    let part = ranged(Some("bytes=100-1099")).await.unwrap();
     assert_eq!(part.status(), 206);
     assert_eq!(
         header(&part, "content-range"),
@@ -127,15 +128,15 @@ async fn a_jobs_audio_is_the_upload_with_byte_ranges() {
     assert_eq!(header(&part, "content-length"), "1000");
     assert_eq!(part.bytes().await.unwrap().as_ref(), &music[100..1100]);
 
-    let tail = get(Some("bytes=-16")).await.unwrap();
+    let tail = ranged(Some("bytes=-16")).await.unwrap();
     assert_eq!(tail.status(), 206);
     assert_eq!(tail.bytes().await.unwrap().as_ref(), &music[len - 16..]);
-    let open = get(Some(&format!("bytes={}-", len - 5))).await.unwrap();
+    let open = ranged(Some(&format!("bytes={}-", len - 5))).await.unwrap();
     assert_eq!(open.status(), 206);
     assert_eq!(open.bytes().await.unwrap().as_ref(), &music[len - 5..]);
 
     // Several ranges: the whole file (no multipart body).
-    let several = get(Some("bytes=0-9,20-29")).await.unwrap();
+    let several = ranged(Some("bytes=0-9,20-29")).await.unwrap();
     assert_eq!(several.status(), 200);
     assert_eq!(several.bytes().await.unwrap().len(), len);
 
@@ -144,7 +145,7 @@ async fn a_jobs_audio_is_the_upload_with_byte_ranges() {
         "bytes=9-3".into(),
         "pages=1-2".into(),
     ] {
-        let resp = get(Some(&bad)).await.unwrap();
+        let resp = ranged(Some(&bad)).await.unwrap();
         assert_eq!(
             header(&resp, "content-range"),
             format!("bytes */{len}"),
@@ -157,12 +158,7 @@ async fn a_jobs_audio_is_the_upload_with_byte_ranges() {
     assert_eq!(head.status(), 200);
     assert_eq!(header(&head, "content-length"), len.to_string());
 
-    let unknown = srv
-        .client
-        .get(srv.url("/jobs/no-such-job/audio"))
-        .send()
-        .await
-        .unwrap();
+    let unknown = get(&srv, "/jobs/no-such-job/audio").await;
     assert_problem(unknown, 404, "unknown_job").await;
 
     // A raw upload that names no audio type comes back as opaque bytes.
@@ -179,12 +175,7 @@ async fn a_jobs_audio_is_the_upload_with_byte_ranges() {
         .as_str()
         .unwrap()
         .to_string();
-    let back = srv
-        .client
-        .get(srv.url(&format!("/jobs/{raw_id}/audio")))
-        .send()
-        .await
-        .unwrap();
+    let back = get(&srv, &format!("/jobs/{raw_id}/audio")).await;
     assert_eq!(header(&back, "content-type"), "application/octet-stream");
     assert_eq!(back.bytes().await.unwrap().len(), len);
     srv.stop().await;
@@ -195,25 +186,12 @@ async fn a_library_clip_comes_as_bvh_on_the_library_skeleton() {
     let dir = tempfile::tempdir().unwrap();
     let db = seeded_database(dir.path());
     let srv = spawn(config(&db, 1, 4), StepEngine::new(1, Duration::ZERO)).await;
-    let list: Value = srv
-        .client
-        .get(srv.url("/motions"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let list: Value = get_json(&srv, "/motions").await;
     let clips = list["clips"].as_array().unwrap();
     assert!(clips.len() > 1);
     let clip = &clips[1];
     let id = clip["id"].as_i64().unwrap();
-    let resp = srv
-        .client
-        .get(srv.url(&format!("/motions/{id}/bvh")))
-        .send()
-        .await
-        .unwrap();
+    let resp = get(&srv, &format!("/motions/{id}/bvh")).await;
     assert_eq!(resp.status(), 200);
     assert_eq!(header(&resp, "content-type"), "text/plain; charset=utf-8");
     assert!(header(&resp, "content-disposition").contains(".bvh\""));
@@ -229,7 +207,7 @@ async fn a_library_clip_comes_as_bvh_on_the_library_skeleton() {
         ("/motions/999999/bvh", 404, "unknown_clip"),
         ("/motions/first/bvh", 404, "unknown_clip"),
     ] {
-        let resp = srv.client.get(srv.url(path)).send().await.unwrap();
+        let resp = get(&srv, path).await;
         assert_problem(resp, status, code).await;
     }
     srv.stop().await;
@@ -266,15 +244,7 @@ async fn the_report_carries_both_matrices_and_each_segments_style() {
     let id = srv.submit(music_fixture(), &[("seed", "5")]).await;
     let job = srv.wait_finished(&id, GEN).await;
     assert_eq!(job["state"], "succeeded", "{job}");
-    let report: Value = srv
-        .client
-        .get(srv.url(&format!("/jobs/{id}/report")))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let report: Value = get_json(&srv, &format!("/jobs/{id}/report")).await;
     let segments = report["segments"].as_array().unwrap();
     let n = segments.len();
     assert!(n >= 2, "{report}");
@@ -285,15 +255,7 @@ async fn the_report_carries_both_matrices_and_each_segments_style() {
     let reported = report["ssm_correlation"].as_f64().unwrap();
     assert!((r - reported).abs() < 1e-9, "{r} vs {reported}");
 
-    let list: Value = srv
-        .client
-        .get(srv.url("/motions"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let list: Value = get_json(&srv, "/motions").await;
     for s in segments {
         for key in ["music_start_s", "music_end_s", "clip", "speed"] {
             assert!(s.get(key).is_some(), "segment without {key}: {s}");
