@@ -62,6 +62,7 @@ error_codes! {
     PayloadTooLarge = ("payload_too_large", 413, "The upload is too large"),
     UriTooLong = ("uri_too_long", 414, "The request URI is too long"),
     UnsupportedMediaType = ("unsupported_media_type", 415, "Unsupported content type"),
+    RangeNotSatisfiable = ("range_not_satisfiable", 416, "The requested range is not satisfiable"),
     IdempotencyKeyReused = ("idempotency_key_reused", 422, "The Idempotency-Key was used for a different request"),
     HeadersTooLarge = ("headers_too_large", 431, "The request headers are too large"),
     // Music (found by the worker)

@@ -10,6 +10,7 @@ pub mod metrics;
 pub mod motions;
 pub mod negotiate;
 pub mod openapi;
+pub mod viewer;
 
 use std::sync::Arc;
 
