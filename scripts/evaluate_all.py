@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
-"""Run `matched` and `random` on every track of a music folder, evaluate both,
-and print the docs/evaluation.md table. Also scores the source clips themselves.
+"""Run `matched` (seed 0) and `random` (seeds 0-2) on every track of a music folder,
+evaluate every dance from its written BVH, and print the docs/evaluation.md tables.
 
-usage: scripts/evaluate_all.py MUSIC_DIR [--bin target/release/dancegraph] [--database URL]
+usage: scripts/evaluate_all.py MUSIC_DIR [--bin target/release/dancegraph]
+                               [--database URL] [--style any] [--json OUT]
 """
 import argparse
 import json
 import pathlib
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -15,10 +17,30 @@ AUDIO = {".ogg", ".wav", ".flac", ".mp3", ".m4a", ".mp4"}
 
 
 def run(cmd):
-    out = subprocess.run(cmd, capture_output=True, text=True)
+    out = subprocess.run([str(c) for c in cmd], capture_output=True, text=True)
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(map(str, cmd))}: {out.stderr.strip()}")
     return out.stdout
+
+
+def dance(args, db, tmp, track, strategy, seed):
+    stem = f"{track.stem}-{strategy}-{seed}"
+    bvh, rep = tmp / f"{stem}.bvh", tmp / f"{stem}.json"
+    run([args.bin, "generate", track, "-o", bvh, "--database", db, "--strategy", strategy,
+         "--seed", seed, "--style", args.style, "--report", rep])
+    e = json.loads(run([args.bin, "evaluate", "--music", track, "--bvh", bvh, "--report", rep, "--json"]))
+    r = json.loads(rep.read_text())
+    e["report"] = r
+    return e
+
+
+def fmt(v, d=3):
+    return "n/a" if v is None else f"{v:.{d}f}"
+
+
+def mean(xs):
+    xs = [x for x in xs if x is not None]
+    return sum(xs) / len(xs) if xs else None
 
 
 def main():
@@ -27,37 +49,87 @@ def main():
     ap.add_argument("--bin", default="target/release/dancegraph")
     ap.add_argument("--database", default=None)
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--style", default="any")
+    ap.add_argument("--json", default=None, help="also write every evaluation here")
     args = ap.parse_args()
     tmp = pathlib.Path(tempfile.mkdtemp())
     db = args.database or f"sqlite://{tmp / 'eval.db'}"
     tracks = sorted(p for p in pathlib.Path(args.music_dir).rglob("*") if p.suffix.lower() in AUDIO)
     rows = []
     for track in tracks:
-        res = {}
-        for strategy in ["matched", "random"]:
-            scores = []
-            for seed in range(args.seeds if strategy == "random" else 1):
-                bvh, rep = tmp / f"{track.stem}-{strategy}-{seed}.bvh", tmp / f"{track.stem}-{strategy}-{seed}.json"
-                run([args.bin, "generate", track, "-o", bvh, "--database", db, "--strategy", strategy,
-                     "--seed", str(seed), "--report", rep])
-                e = json.loads(run([args.bin, "evaluate", "--music", track, "--bvh", bvh, "--report", rep, "--json"]))
-                r = json.loads(rep.read_text())
-                e["report_ssm_correlation"] = r["ssm_correlation"]
-                e["tempo_bpm"] = r["tempo_bpm"]
-                scores.append(e)
-            res[strategy] = {k: sum(s[k] for s in scores if s.get(k) is not None) / max(1, sum(1 for s in scores if s.get(k) is not None))
-                             for k in ["ssm_correlation", "report_ssm_correlation", "bas_aist", "bas_aist_shifted",
-                                       "bas_bailando", "bas_bailando_shifted", "seam_jump_ratio", "tempo_bpm"]}
-            res[strategy]["foot"] = sum(s["foot_skating"]["ratio"] for s in scores) / len(scores)
-        rows.append((track.name, res))
+        m = dance(args, db, tmp, track, "matched", 0)
+        rs = [dance(args, db, tmp, track, "random", s) for s in range(args.seeds)]
+        rows.append((track.name, m, rs))
         print(f"done {track.name}", file=sys.stderr)
-    print("| track | BPM | SSM r matched | SSM r random | SSM r from BVH matched | SSM r from BVH random | BAS matched | BAS random | BAS shifted (matched) | Bailando BAS matched | seam jump matched | foot skate matched | foot skate random |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name, r in rows:
-        m, x = r["matched"], r["random"]
-        print(f"| {name} | {m['tempo_bpm']:.0f} | {m['report_ssm_correlation']:.3f} | {x['report_ssm_correlation']:.3f} | "
-              f"{m['ssm_correlation']:.3f} | {x['ssm_correlation']:.3f} | {m['bas_aist']:.3f} | {x['bas_aist']:.3f} | {m['bas_aist_shifted']:.3f} | {m['bas_bailando']:.3f} | "
-              f"{m['seam_jump_ratio']:.2f} | {m['foot']:.3f} | {x['foot']:.3f} |")
+    if args.json:
+        pathlib.Path(args.json).write_text(json.dumps(
+            [{"track": n, "matched": m, "random": rs} for n, m, rs in rows], indent=1))
+
+    print("### Beat alignment (measured from the written BVH)\n")
+    print("| track | BPM | BAS matched | chance | excess matched | excess random (mean of 3) | "
+          "Bailando excess matched | phase conc. matched | phase conc. random |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, m, rs in rows:
+        print(f"| {name} | {m['music_tempo_bpm']:.0f} | {fmt(m['bas_aist'])} | {fmt(m['bas_aist_chance'])} | "
+              f"{m['bas_aist_excess']:+.3f} | {mean([r['bas_aist_excess'] for r in rs]):+.3f} | "
+              f"{m['bas_bailando_excess']:+.3f} | {fmt(m['phase_concentration'], 2)} | "
+              f"{fmt(mean([r['phase_concentration'] for r in rs]), 2)} |")
+
+    print("\n### Expressing the music\n")
+    print("| track | segments | energy r matched | energy r random | SSM r report | SSM r BVH | "
+          "structure r matched | structure r random (3) | Mantel p | styles |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, m, rs in rows:
+        st = m.get("structure") or {}
+        rst = [(r.get("structure") or {}).get("r") for r in rs]
+        styles = sorted({s.get("style") or "mixed" for s in m["report"]["segments"]})
+        print(f"| {name} | {len(m['report']['segments'])} | {fmt(m['energy_correlation'])} | "
+              f"{fmt(mean([r['energy_correlation'] for r in rs]))} | {fmt(m['report']['ssm_correlation'])} | "
+              f"{fmt(m['ssm_correlation'])} | {fmt(st.get('r'))} | "
+              f"{' '.join(fmt(x, 2) for x in rst)} | {fmt(st.get('mantel_p'))} | {', '.join(styles)} |")
+
+    print("\n### Motion quality\n")
+    print("| track | seam jump matched | foot skate matched | foot skate random | jerk ratio matched | "
+          "jerk ratio random (max) | speed range | max speed step / frame |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, m, rs in rows:
+        w = m["report"]["warp"]
+        print(f"| {name} | {fmt(m['seam_jump_ratio'], 2)} | {m['foot_skating']['ratio']:.3f} | "
+              f"{mean([r['foot_skating']['ratio'] for r in rs]):.3f} | {m['jerk_ratio']:.1f} | "
+              f"{max(r['jerk_ratio'] for r in rs):.1f} | {w['min_speed']:.2f}-{w['max_speed']:.2f} | "
+              f"{w['max_speed_step']:.3f} |")
+
+    def summary(label, key, fn=mean):
+        mv = fn([key(m) for _, m, _ in rows])
+        rv = fn([mean([key(r) for r in rs]) for _, _, rs in rows])
+        print(f"| {label} | {fmt(mv)} | {fmt(rv)} |")
+
+    print(f"\n### Means over the {len(rows)} files\n")
+    print("| measure | matched | random |")
+    print("|---|---|---|")
+    summary("BAS (AIST++)", lambda e: e["bas_aist"])
+    summary("BAS chance (24 phase shifts)", lambda e: e["bas_aist_chance"])
+    summary("BAS excess over chance", lambda e: e["bas_aist_excess"])
+    summary("BAS excess, worst track", lambda e: e["bas_aist_excess"], min)
+    summary("Bailando BAS excess", lambda e: e["bas_bailando_excess"])
+    summary("phase concentration", lambda e: e["phase_concentration"])
+    summary("energy r", lambda e: e["energy_correlation"])
+    summary("SSM r, report", lambda e: e["report"]["ssm_correlation"])
+    summary("SSM r, from the BVH", lambda e: e["ssm_correlation"])
+    summary("structure r, other descriptors", lambda e: (e.get("structure") or {}).get("r"))
+    summary("seam jump ratio", lambda e: e["seam_jump_ratio"])
+    summary("foot skating", lambda e: e["foot_skating"]["ratio"])
+    summary("jerk ratio (max / p95)", lambda e: e["jerk_ratio"])
+    full = [(n, m, rs) for n, m, rs in rows if len(m["report"]["segments"]) >= 6]
+    pos = sum(1 for _, m, _ in full if (m["energy_correlation"] or 0) > 0)
+    above = sum(1 for _, m, rs in rows if (m.get("structure") or {}).get("r") is not None and all(
+        (m["structure"]["r"] > ((r.get("structure") or {}).get("r") or -9)) for r in rs))
+    eight = [(n, m) for n, m, _ in rows if len(m["report"]["segments"]) >= 8]
+    sig = sum(1 for _, m in eight if (m.get("structure") or {}).get("mantel_p", 1) < 0.05)
+    styles = sorted({s.get("style") or "mixed" for _, m, _ in rows for s in m["report"]["segments"]})
+    print(f"\nEnergy r positive on {pos}/{len(full)} tracks with >= 6 segments; structure r above all "
+          f"three random walks on {above}/{len(rows)}; Mantel p < 0.05 on {sig}/{len(eight)} tracks with "
+          f">= 8 segments; styles used: {', '.join(styles)}.")
 
 
 if __name__ == "__main__":

@@ -3,14 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Strategy {
-    /// The method: self-similarity matching plus correlation re-ranking.
-    Matched,
-    /// The paper's baseline: a random walk through the graph, beats aligned.
-    Random,
-}
+pub use crate::matching::Strategy;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -25,6 +18,9 @@ pub struct GenerateOptions {
     pub seed: u64,
     pub fps: f64,
     pub format: OutputFormat,
+    /// Dance only in this style of the library (`None`: any).
+    #[serde(default)]
+    pub style: Option<String>,
 }
 
 impl Default for GenerateOptions {
@@ -34,6 +30,7 @@ impl Default for GenerateOptions {
             seed: 0,
             fps: 30.0,
             format: OutputFormat::Bvh,
+            style: None,
         }
     }
 }
@@ -93,129 +90,56 @@ impl GenerateError {
 /// `false` asks the pipeline to stop (the job was cancelled).
 pub type Progress<'a> = &'a mut dyn FnMut(&str, f64) -> bool;
 
-/// How many dance beats go to one music beat, so that the library's motion
-/// plays at a natural speed: 2 (half-beats) for slow music, 1/2 for fast music.
-pub fn beat_factor(music_tempo_bpm: f64, library_tempo_bpm: f64) -> f64 {
-    [0.5, 1.0, 2.0]
-        .into_iter()
-        .min_by(|a, b| {
-            let d = |f: f64| (music_tempo_bpm * f / library_tempo_bpm).ln().abs();
-            d(*a).total_cmp(&d(*b))
-        })
-        .unwrap_or(1.0)
+/// The style option as given by a user: `any` (or nothing) means every style.
+pub fn style_option(s: &str) -> Option<String> {
+    let s = s.trim();
+    (!s.is_empty() && !s.eq_ignore_ascii_case("any")).then(|| s.to_ascii_lowercase())
 }
 
-/// The median motion tempo of the graph's nodes, BPM.
-pub fn library_tempo_bpm(library: &Library) -> f64 {
-    let mut tempos: Vec<f64> = library
-        .graph
-        .nodes
-        .iter()
-        .filter_map(|n| {
-            let fps = library.clips[n.clip].fps;
-            let beats = n.beat_frames.len().checked_sub(1)? as f64;
-            let span = (n.beat_frames.last()? - n.beat_frames.first()?) / fps;
-            (span > 0.0).then(|| beats * 60.0 / span)
-        })
-        .collect();
-    if tempos.is_empty() {
-        return 120.0;
-    }
-    tempos.sort_by(f64::total_cmp);
-    tempos[tempos.len() / 2]
-}
+/// Weight of the correlation deviation inside the search against the SSM term
+/// (`matching::MatchOptions::correlation_weight`; docs/matching.md gives how it was set).
+pub const CORRELATION_WEIGHT: f64 = 2.0;
+/// Beam of the search: wide, with at most two states per last window, so that the
+/// states kept differ in the window they end on (both terms need choice).
+pub const BEAM_WIDTH: usize = 1000;
+pub const PER_NODE: usize = 2;
+/// Step-2 candidates differ from each other in at least this share of segments.
+pub const CANDIDATE_DIVERSITY: f64 = 0.2;
 
-/// The dance's beat grid: the music's beats, halved or doubled by `factor`.
-pub fn dance_beats(music_beats: &[f64], factor: f64) -> Vec<f64> {
-    if factor > 1.5 {
-        let mut out = Vec::with_capacity(music_beats.len() * 2);
-        for w in music_beats.windows(2) {
-            out.push(w[0]);
-            out.push(0.5 * (w[0] + w[1]));
-        }
-        out.extend(music_beats.last());
-        out
-    } else if factor < 0.75 {
-        music_beats.iter().step_by(2).copied().collect()
-    } else {
-        music_beats.to_vec()
-    }
-}
-
-/// A dance segment: 16 dance beats (fewer at the end) and its music features.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DanceSlot {
-    /// Beat boundaries: its beats, then where the next slot starts (or one more period).
-    pub beats_s: Vec<f64>,
-    pub start_s: f64,
-    pub end_s: f64,
-    pub features: Vec<f64>,
-}
-
-/// Cut the dance beat grid into 16-beat slots covering `[0, duration]`, each
-/// described by the overlap-weighted mean of the music segments' features (the
-/// music's own 16-beat segments when the grid is the music's).
-pub fn dance_slots(music: &MusicAnalysis, beats: &[f64], beats_per_slot: usize) -> Vec<DanceSlot> {
+/// The dance's segments: one per music segment, each with its 16 beats and where the next
+/// one starts (past the song's last beat the median beat period goes on), and the beats'
+/// strengths.
+pub fn dance_segments(music: &MusicAnalysis) -> Vec<(Vec<f64>, Vec<f64>)> {
+    let beats = &music.beats_s;
     let period = {
         let mut p: Vec<f64> = beats.windows(2).map(|w| w[1] - w[0]).collect();
         p.sort_by(f64::total_cmp);
         p.get(p.len() / 2).copied().unwrap_or(0.5)
     };
-    let mut slots = Vec::new();
-    let mut i = 0;
-    while i < beats.len() {
-        let end = (i + beats_per_slot).min(beats.len());
-        let mut b: Vec<f64> = beats[i..end].to_vec();
-        b.push(beats.get(end).copied().unwrap_or(beats[end - 1] + period));
-        let start_s = if i == 0 { 0.0 } else { beats[i] };
-        let end_s = if end >= beats.len() {
-            music.duration_s
-        } else {
-            beats[end]
-        };
-        slots.push(DanceSlot {
-            beats_s: b,
-            start_s,
-            end_s,
-            features: Vec::new(),
-        });
-        i = end;
-    }
-    for slot in &mut slots {
-        slot.features = overlap_mean(music, slot.start_s, slot.end_s);
-    }
-    slots
+    let at = |i: usize| -> f64 {
+        match beats.get(i) {
+            Some(&b) => b,
+            None => beats.last().copied().unwrap_or(0.0) + (i + 1 - beats.len()) as f64 * period,
+        }
+    };
+    music
+        .segments
+        .iter()
+        .map(|seg| {
+            let times: Vec<f64> = (seg.first_beat..=seg.first_beat + 16).map(at).collect();
+            let strengths: Vec<f64> = (seg.first_beat..=seg.first_beat + 16)
+                .map(|i| music.beat_strengths.get(i).copied().unwrap_or(0.5))
+                .collect();
+            (times, strengths)
+        })
+        .collect()
 }
 
-fn overlap_mean(music: &MusicAnalysis, start: f64, end: f64) -> Vec<f64> {
-    let dims = music.segments.first().map_or(0, |s| s.features.len());
-    let mut acc = vec![0.0; dims];
-    let mut total = 0.0;
-    for s in &music.segments {
-        let w = (end.min(s.end_s) - start.max(s.start_s)).max(0.0);
-        if w > 0.0 {
-            total += w;
-            for (a, f) in acc.iter_mut().zip(&s.features) {
-                *a += w * f;
-            }
-        }
-    }
-    if total > 0.0 {
-        acc.iter_mut().for_each(|a| *a /= total);
-        acc
-    } else {
-        // A slot past the last segment's end: take the nearest segment.
-        music
-            .segments
-            .iter()
-            .min_by(|a, b| {
-                (a.start_s - start)
-                    .abs()
-                    .total_cmp(&(b.start_s - start).abs())
-            })
-            .map(|s| s.features.clone())
-            .unwrap_or(acc)
-    }
+/// Typical length of the song's 16-beat segments (the median over full ones).
+pub fn segment_length_s(segments: &[(Vec<f64>, Vec<f64>)]) -> f64 {
+    let mut d: Vec<f64> = segments.iter().map(|(t, _)| t[16] - t[0]).collect();
+    d.sort_by(f64::total_cmp);
+    d.get(d.len() / 2).copied().unwrap_or(8.0)
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -224,17 +148,33 @@ pub struct Report {
     pub seed: u64,
     pub tempo_bpm: f64,
     pub duration_s: f64,
-    /// Dance beats per music beat (0.5, 1 or 2).
-    pub beat_factor: f64,
+    /// The style asked for (`null`: any).
+    pub style: Option<String>,
     pub library: String,
     pub library_version: i64,
+    /// Windows the song could use, and the playback-speed band that chose them.
+    pub windows_offered: usize,
+    pub speed_band: (f64, f64),
     pub segments: Vec<crate::synthesis::Placement>,
     pub seams_s: Vec<f64>,
     pub ssm_difference: f64,
     pub ssm_correlation: f64,
     pub correlation_cost: f64,
     pub candidates: usize,
+    /// Search-cost rank of the candidate the correlation step chose (0 = the best).
+    pub winner_rank: usize,
+    /// Mean share of segments in which two candidates differ.
+    pub candidate_diversity: f64,
+    /// Self-similarity matrices over the music's segments: the music's and the dance's
+    /// (the chosen windows as rendered), as matching computed them.
+    pub music_ssm: Vec<Vec<f64>>,
+    pub motion_ssm: Vec<Vec<f64>>,
+    pub warp: crate::synthesis::WarpReport,
     pub timings_ms: std::collections::BTreeMap<String, f64>,
+}
+
+fn square(flat: &[f64], n: usize) -> Vec<Vec<f64>> {
+    flat.chunks(n.max(1)).map(<[f64]>::to_vec).collect()
 }
 
 /// The whole pipeline, synchronous and CPU-bound: run it off the async runtime.
@@ -242,6 +182,24 @@ pub fn generate(
     library: &Library,
     music_bytes: &[u8],
     opts: &GenerateOptions,
+    progress: Progress<'_>,
+) -> Result<Generated, GenerateError> {
+    generate_with(
+        library,
+        music_bytes,
+        opts,
+        &SynthesisOptions::default(),
+        progress,
+    )
+}
+
+/// [`generate`] with synthesis options of one's own (e.g. without foot locking, to
+/// measure what each pass does).
+pub fn generate_with(
+    library: &Library,
+    music_bytes: &[u8],
+    opts: &GenerateOptions,
+    synthesis: &SynthesisOptions,
     progress: Progress<'_>,
 ) -> Result<Generated, GenerateError> {
     let mut timings = std::collections::BTreeMap::new();
@@ -271,38 +229,52 @@ pub fn generate(
     lap("music_analysis", &mut timings);
 
     check(progress, "matching", 0.4)?;
-    let factor = beat_factor(music.tempo_bpm, library_tempo_bpm(library));
-    let beats = dance_beats(&music.beats_s, factor);
-    let slots = dance_slots(&music, &beats, 16);
-    let features: Vec<Vec<f64>> = slots.iter().map(|s| s.features.clone()).collect();
+    let segs = dance_segments(&music);
+    let features: Vec<Vec<f64>> = music.segments.iter().map(|s| s.features.clone()).collect();
+    let energy: Vec<Vec<f64>> = music.segments.iter().map(|s| s.energy.to_vec()).collect();
     let stats = crate::music::corpus_stats();
-    let matched = crate::matching::choose_path(
-        &features,
-        (&stats.mean, &stats.std),
+    let matched = crate::matching::match_song(
         &library.graph,
+        &crate::matching::SongMusic {
+            features: &features,
+            stats: (&stats.mean, &stats.std),
+            energy: &energy,
+        },
         &library.model,
         opts.strategy,
         opts.seed,
-        &crate::matching::MatchOptions::default(),
+        &crate::matching::SongFilter {
+            style: opts.style.as_deref(),
+            segment_s: segment_length_s(&segs),
+        },
+        &crate::matching::MatchOptions {
+            correlation_weight: std::env::var("XW").ok().and_then(|v| v.parse().ok()).unwrap_or(CORRELATION_WEIGHT),
+            diversity: CANDIDATE_DIVERSITY,
+            beam_width: std::env::var("XBW").ok().and_then(|v| v.parse().ok()).unwrap_or(BEAM_WIDTH),
+            per_node: std::env::var("XPN").ok().and_then(|v| v.parse().ok()).unwrap_or(PER_NODE),
+            ..crate::matching::MatchOptions::default()
+        },
     )?;
     lap("matching", &mut timings);
 
     check(progress, "synthesising", 0.7)?;
     let segments: Vec<DanceSegment> = matched
+        .result
         .path
         .iter()
-        .zip(&slots)
-        .map(|(&node, slot)| DanceSegment {
+        .zip(&segs)
+        .map(|(&node, (times, strengths))| DanceSegment {
             node,
-            beats_s: slot.beats_s.clone(),
+            beats_s: times.clone(),
+            strengths: strengths.clone(),
         })
         .collect();
     let dance = synthesize(
-        library,
+        &library.source(),
         &segments,
         music.duration_s,
         opts.fps,
-        &SynthesisOptions::default(),
+        synthesis,
     )?;
     lap("synthesis", &mut timings);
 
@@ -310,20 +282,28 @@ pub fn generate(
     let bvh = crate::synthesis::write_bvh(&library.skeleton, dance.fps, &dance.values);
     let json = crate::synthesis::json_out::write_json(&library.skeleton, &dance, &music.beats_s);
     lap("output", &mut timings);
+    let m = &matched.result;
     let report = Report {
         strategy: opts.strategy,
         seed: opts.seed,
         tempo_bpm: music.tempo_bpm,
         duration_s: music.duration_s,
-        beat_factor: factor,
+        style: opts.style.clone(),
         library: library.name.clone(),
         library_version: library.version,
+        windows_offered: matched.offered,
+        speed_band: matched.band,
         segments: dance.placements.clone(),
         seams_s: dance.seams_s.clone(),
-        ssm_difference: matched.ssm_difference,
-        ssm_correlation: matched.ssm_correlation,
-        correlation_cost: matched.correlation_cost,
-        candidates: matched.candidates,
+        ssm_difference: m.ssm_difference,
+        ssm_correlation: m.ssm_correlation,
+        correlation_cost: m.correlation_cost,
+        candidates: m.candidates,
+        winner_rank: m.winner_rank,
+        candidate_diversity: m.candidate_diversity,
+        music_ssm: square(&m.music_ssm, m.path.len()),
+        motion_ssm: square(&m.motion_ssm, m.path.len()),
+        warp: dance.warp.clone(),
         timings_ms: timings,
     };
     let report = serde_json::to_string_pretty(&report).expect("report serialises");

@@ -1,4 +1,5 @@
-//! `dancegraph analyze-motion`: motion beats, tempo, 16-beat segments and their 37 features.
+//! `dancegraph analyze-motion`: motion beats, accents, tempo, units, and 16-beat segments with
+//! their 37 features.
 
 use crate::motion::{analyze, feature_names, load_file, AnalysisOptions};
 use anyhow::Context;
@@ -27,9 +28,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..AnalysisOptions::default()
     };
     let a = analyze(&clip, &opts).with_context(|| format!("{}", args.file.display()))?;
+    let segs = crate::motion::analysis::segments(&clip, &a, 16, 4)
+        .with_context(|| format!("{}", args.file.display()))?;
     if args.json {
-        let segments: Vec<_> = a
-            .segments
+        let segments: Vec<_> = segs
             .iter()
             .map(|s| {
                 serde_json::json!({
@@ -50,6 +52,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "unit_m": a.unit_m,
             "tempo_bpm": a.tempo_bpm,
             "motion_beats_s": a.motion_beats_s,
+            "accents_s": a.accents.iter().map(|x| x.frame / a.fps).collect::<Vec<_>>(),
+            "accent_weights": a.accents.iter().map(|x| x.weight).collect::<Vec<_>>(),
+            "units": a.units.len(),
             "feature_names": feature_names().to_vec(),
             "segments": segments,
         });
@@ -61,11 +66,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             a.frames, a.fps, a.duration_s, a.joints, a.height_m
         );
         println!(
-            "  motion tempo {:.1} BPM, {} motion beats, {} segments of {} beats",
+            "  motion tempo {:.1} BPM, {} motion beats, {} accents, {} units of {} beats, \
+             {} segments of 16 beats",
             a.tempo_bpm,
             a.motion_beats_s.len(),
-            a.segments.len(),
-            opts.beats_per_segment
+            a.accents.len(),
+            a.units.len(),
+            opts.beats_per_unit,
+            segs.len()
         );
     }
     Ok(())

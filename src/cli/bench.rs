@@ -51,7 +51,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         / 60.0;
     let mut results = serde_json::json!({
         "ingest": {
-            "clips": report.totals.clips, "segments": report.totals.segments,
+            "clips": report.totals.clips, "units": report.totals.units, "nodes_per_style": report.totals.nodes_per_style,
             "graph_nodes": report.totals.graph_nodes, "edges": report.totals.edges,
             "mocap_minutes": mocap_minutes, "seconds": ingest_s,
             "seconds_per_mocap_minute": ingest_s / mocap_minutes,

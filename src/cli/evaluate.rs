@@ -23,42 +23,68 @@ pub struct Args {
     pub json: bool,
 }
 
+fn seams_of(report: Option<&PathBuf>) -> anyhow::Result<Vec<f64>> {
+    let Some(path) = report else {
+        return Ok(Vec::new());
+    };
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a JSON report", path.display()))?;
+    Ok(v["seams_s"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+        .unwrap_or_default())
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("n/a".into(), |r| format!("{r:.digits$}"))
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let music = music::analyze_file(&args.music, &Limits::default())
-        .with_context(|| args.music.display().to_string())?;
+    let limits = Limits::default();
+    let bytes = crate::store::sources::read_capped(&args.music, limits.max_bytes as u64)?;
+    let audio = music::decode_mono(&bytes, &limits).with_context(|| args.music.display().to_string())?;
+    let music = music::analyze_samples(&audio).with_context(|| args.music.display().to_string())?;
     let clip =
         crate::motion::load_file(&args.bvh).with_context(|| args.bvh.display().to_string())?;
-    let seams: Vec<f64> = match &args.report {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read {}", path.display()))?;
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a JSON report", path.display()))?;
-            v["seams_s"]
-                .as_array()
-                .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-                .unwrap_or_default()
-        }
-        None => Vec::new(),
-    };
-    let e = evaluation::evaluate(&music, &clip, &seams)
+    let seams = seams_of(args.report.as_ref())?;
+    let e = evaluation::evaluate(&music, Some(&audio), &clip, &seams)
         .with_context(|| args.bvh.display().to_string())?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&e)?);
-    } else {
-        println!(
-            "BAS (AIST++) {:.3} (shifted beats {:.3}); BAS (Bailando) {:.3} (shifted {:.3}); \
-             SSM correlation {}; seam jump ratio {}; foot skating {:.3}",
-            e.beats.bas_aist,
-            e.beats.bas_aist_shifted,
-            e.beats.bas_bailando,
-            e.beats.bas_bailando_shifted,
-            e.ssm_correlation
-                .map_or("n/a".into(), |r| format!("{r:.3}")),
-            e.seam_jump_ratio
-                .map_or("n/a".into(), |r| format!("{r:.2}")),
-            e.foot_skating.ratio
-        );
+        return Ok(());
     }
+    let b = &e.beats;
+    println!(
+        "BAS (AIST++) {:.3}, chance {:.3} (mean over {} phase shifts), excess {:+.3}, worst case {:.3}",
+        b.bas_aist,
+        b.bas_aist_chance,
+        evaluation::beats::CHANCE_SHIFTS,
+        b.bas_aist_excess,
+        b.bas_aist_worst_case
+    );
+    println!(
+        "BAS (Bailando) {:.3}, chance {:.3}, excess {:+.3}; phase concentration {:.3} at phase {:.2}",
+        b.bas_bailando,
+        b.bas_bailando_chance,
+        b.bas_bailando_excess,
+        b.phase_concentration,
+        b.mean_phase
+    );
+    println!(
+        "SSM correlation (37 features) {}; structure on other descriptors {} (Mantel p {}); \
+         energy r {}",
+        opt(e.ssm_correlation, 3),
+        opt(e.structure.as_ref().map(|s| s.r), 3),
+        opt(e.structure.as_ref().map(|s| s.mantel_p), 3),
+        opt(e.energy_correlation, 3)
+    );
+    println!(
+        "seam jump ratio {}; jerk ratio {:.1}; foot skating {:.3}",
+        opt(e.seam_jump_ratio, 2),
+        e.jerk_ratio,
+        e.foot_skating.ratio
+    );
     Ok(())
 }

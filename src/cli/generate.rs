@@ -31,9 +31,37 @@ pub struct Args {
     /// Output frame rate.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
+    /// Dance only in this style of the library (the bundled one has modern, salsa,
+    /// lambada and charleston), or `any`.
+    #[arg(long, default_value = "any")]
+    pub style: String,
     /// Also write the match report (JSON) here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Synthesis post-passes to run: `all` (default), `no-foot-lock`, or `none` (no
+    /// transition blends either), to measure what each pass does to the dance.
+    #[arg(long, value_enum, default_value = "all")]
+    pub passes: Passes,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Passes {
+    All,
+    NoFootLock,
+    None,
+}
+
+impl Passes {
+    fn options(self) -> crate::synthesis::SynthesisOptions {
+        let mut o = crate::synthesis::SynthesisOptions::default();
+        if self != Passes::All {
+            o.foot_lock = None;
+        }
+        if self == Passes::None {
+            o.blend_s = 0.0;
+        }
+        o
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -55,6 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed: args.seed,
         fps: args.fps,
         format,
+        style: crate::generate::style_option(&args.style),
     };
     let bar = spinner("loading the motion library");
     let library = runtime()?.block_on(async {
@@ -66,7 +95,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pool.close().await;
         anyhow::Ok(library)
     })?;
-    let generated = crate::generate::generate(&library, &music, &opts, &mut |stage, _| {
+    let passes = args.passes.options();
+    let generated = crate::generate::generate_with(&library, &music, &opts, &passes, &mut |stage, _| {
         bar.set_message(stage.to_string());
         true
     })

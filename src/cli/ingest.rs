@@ -37,26 +37,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            serde_json::json!({ "clips": t.clips, "segments": t.segments, "edges": t.edges,
+            serde_json::json!({ "clips": t.clips, "units": t.units, "nodes_per_style": t.nodes_per_style, "edges": t.edges,
                 "graph_nodes": t.graph_nodes, "library": report.library, "version": t.version,
-                "added": report.added, "already_present": report.already_present })
+                "added": report.added, "already_present": report.already_present,
+                "without_units": report.without_segments, "repairs": report.repairs,
+                "jerky_units": report.jerky_units })
         );
     } else {
         println!(
-            "library `{}`: added {} clip(s), {} already present; now {} clips, {} segments, \
-             {} graph nodes, {} edges (mean out-degree {:.1})",
+            "library `{}`: added {} clip(s), {} already present; now {} clips, {} units, \
+             {} unit edges (mean out-degree {:.1}), {} windows in the graph {:?}",
             report.library,
             report.added.len(),
             report.already_present.len(),
             t.clips,
-            t.segments,
-            t.graph_nodes,
+            t.units,
             t.edges,
-            if t.graph_nodes > 0 {
-                t.edges as f64 / t.graph_nodes as f64
+            if t.units > 0 {
+                t.edges as f64 / t.units as f64
             } else {
                 0.0
-            }
+            },
+            t.graph_nodes,
+            t.nodes_per_style
         );
     }
     Ok(())

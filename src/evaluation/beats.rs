@@ -13,17 +13,7 @@ use serde::Serialize;
 /// σ of both scores: 3 frames at 60 fps.
 pub const SIGMA_S: f64 = 3.0 / 60.0;
 
-/// Indices `i` with `e[i] < e[j]` for all `0 < |i − j| ≤ order` (strict, like
-/// scipy's `argrelextrema(np.less)`; the window is clipped at the ends).
-pub fn local_minima(e: &[f64], order: usize) -> Vec<usize> {
-    (0..e.len())
-        .filter(|&i| {
-            let lo = i.saturating_sub(order);
-            let hi = (i + order).min(e.len().saturating_sub(1));
-            (lo..=hi).all(|j| j == i || e[i] < e[j])
-        })
-        .collect()
-}
+pub use crate::motion::accents::strict_minima as local_minima;
 
 /// AIST++ motion beats in seconds: order 10 frames at 60 fps, scaled to `fps`.
 pub fn motion_beats_aist(envelope: &[f64], fps: f64) -> Vec<f64> {
@@ -105,38 +95,103 @@ pub fn bas_bailando(envelope: &[f64], fps: f64, music_beats_s: &[f64]) -> f64 {
     score(music_beats_s, &beats)
 }
 
+/// Phase shifts over one median beat period used for the chance level.
+pub const CHANCE_SHIFTS: usize = 24;
+
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct BeatScores {
     pub bas_aist: f64,
-    /// The same with the music beats shifted by half a beat: the chance level.
-    pub bas_aist_shifted: f64,
+    /// Chance level: the mean BAS with every music beat shifted by k/24 of the median
+    /// beat period, k = 0..23 (a dance with no relation to the beat scores about this).
+    pub bas_aist_chance: f64,
+    /// `bas_aist − bas_aist_chance`.
+    pub bas_aist_excess: f64,
+    /// Worst case for a dance on the beat: music beats shifted by half a period.
+    pub bas_aist_worst_case: f64,
     pub bas_bailando: f64,
-    pub bas_bailando_shifted: f64,
+    pub bas_bailando_chance: f64,
+    pub bas_bailando_excess: f64,
+    pub bas_bailando_worst_case: f64,
+    /// Mean resultant length of the motion beats' phases in the music's beat cycle:
+    /// 0 = spread uniformly, 1 = every accent at the same phase.
+    pub phase_concentration: f64,
+    /// Mean phase of the motion beats, in beats (0 = on the beat, 0.5 = halfway).
+    pub mean_phase: f64,
     pub motion_beats: usize,
 }
 
 impl BeatScores {
     pub fn compute(envelope: &[f64], fps: f64, music_beats_s: &[f64]) -> BeatScores {
         let motion = motion_beats_aist(envelope, fps);
-        let shifted = shift_half_beat(music_beats_s);
+        let period = median_period(music_beats_s);
+        let shifted = |k: f64| -> Vec<f64> { music_beats_s.iter().map(|b| b + k * period).collect() };
+        let chance = |f: &dyn Fn(&[f64]) -> f64| -> f64 {
+            (0..CHANCE_SHIFTS)
+                .map(|k| f(&shifted(k as f64 / CHANCE_SHIFTS as f64)))
+                .sum::<f64>()
+                / CHANCE_SHIFTS as f64
+        };
+        let aist = |m: &[f64]| bas_aist(&motion, m);
+        let bailando = |m: &[f64]| bas_bailando(envelope, fps, m);
+        let (bas_aist_v, bas_bailando_v) = (aist(music_beats_s), bailando(music_beats_s));
+        let (aist_chance, bailando_chance) = (chance(&aist), chance(&bailando));
+        let (concentration, mean_phase) = phase_statistics(&motion, music_beats_s);
         BeatScores {
-            bas_aist: bas_aist(&motion, music_beats_s),
-            bas_aist_shifted: bas_aist(&motion, &shifted),
-            bas_bailando: bas_bailando(envelope, fps, music_beats_s),
-            bas_bailando_shifted: bas_bailando(envelope, fps, &shifted),
+            bas_aist: bas_aist_v,
+            bas_aist_chance: aist_chance,
+            bas_aist_excess: bas_aist_v - aist_chance,
+            bas_aist_worst_case: aist(&shifted(0.5)),
+            bas_bailando: bas_bailando_v,
+            bas_bailando_chance: bailando_chance,
+            bas_bailando_excess: bas_bailando_v - bailando_chance,
+            bas_bailando_worst_case: bailando(&shifted(0.5)),
+            phase_concentration: concentration,
+            mean_phase,
             motion_beats: motion.len(),
         }
     }
 }
 
-/// Music beats moved by half the median beat period.
-pub fn shift_half_beat(beats: &[f64]) -> Vec<f64> {
+fn median_period(beats: &[f64]) -> f64 {
     let mut periods: Vec<f64> = beats.windows(2).map(|w| w[1] - w[0]).collect();
     if periods.is_empty() {
-        return beats.to_vec();
+        return 0.0;
     }
     periods.sort_by(f64::total_cmp);
-    let half = periods[periods.len() / 2] * 0.5;
+    periods[periods.len() / 2]
+}
+
+/// Phase of each motion beat inside the music beat interval that holds it,
+/// `φ = 2π (t − b_i) / (b_{i+1} − b_i)`; returns the mean resultant length
+/// `|mean e^{iφ}|` and the mean phase in beats (in `[0, 1)`). Motion beats outside
+/// the music's first and last beat are left out.
+pub fn phase_statistics(motion_s: &[f64], music_beats_s: &[f64]) -> (f64, f64) {
+    let (mut c, mut s, mut n) = (0.0, 0.0, 0usize);
+    for &t in motion_s {
+        let i = music_beats_s.partition_point(|&b| b <= t);
+        if i == 0 || i >= music_beats_s.len() {
+            continue;
+        }
+        let (a, b) = (music_beats_s[i - 1], music_beats_s[i]);
+        if b <= a {
+            continue;
+        }
+        let phi = std::f64::consts::TAU * (t - a) / (b - a);
+        c += phi.cos();
+        s += phi.sin();
+        n += 1;
+    }
+    if n == 0 {
+        return (0.0, 0.0);
+    }
+    let (c, s) = (c / n as f64, s / n as f64);
+    let mean = s.atan2(c).rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU;
+    ((c * c + s * s).sqrt(), mean)
+}
+
+/// Music beats moved by half the median period: the worst case for a dance on the beat.
+pub fn shift_half_beat(beats: &[f64]) -> Vec<f64> {
+    let half = median_period(beats) * 0.5;
     beats.iter().map(|b| b + half).collect()
 }
 
@@ -145,10 +200,26 @@ mod tests {
     use super::*;
 
     #[test]
-    fn strict_local_minima_with_order() {
-        let e = [3.0, 1.0, 2.0, 0.5, 2.0, 2.0, 1.0, 1.0, 3.0];
-        assert_eq!(local_minima(&e, 1), vec![1, 3]);
-        assert_eq!(local_minima(&e, 2), vec![3]);
+    fn chance_is_the_mean_over_phases_and_phases_concentrate_on_the_beat() {
+        let fps = 60.0;
+        // Speed minima exactly on a 0.5 s beat.
+        let e: Vec<f64> = (0..1800)
+            .map(|i| 1.0 - (std::f64::consts::TAU * 2.0 * i as f64 / fps).cos())
+            .collect();
+        let music: Vec<f64> = (1..59).map(|k| 0.5 * k as f64).collect();
+        let s = BeatScores::compute(&e, fps, &music);
+        assert!(s.bas_aist > 0.99);
+        assert!(s.phase_concentration > 0.99 && s.mean_phase.min(1.0 - s.mean_phase) < 0.01);
+        // Uniform phase: E[exp(-d²/2σ²)] over d uniform in a 0.5 s cycle is
+        // σ·sqrt(2π)/0.5 ≈ 0.2507 (the tails beyond ±0.25 s are negligible).
+        let expected = SIGMA_S * (2.0 * std::f64::consts::PI).sqrt() / 0.5;
+        assert!((s.bas_aist_chance - expected).abs() < 0.01, "{}", s.bas_aist_chance);
+        assert!(s.bas_aist_worst_case < 1e-4);
+        // Half a beat late: concentrated, but at phase 0.5, and at the worst case.
+        let late: Vec<f64> = music.iter().map(|b| b + 0.25).collect();
+        let l = BeatScores::compute(&e, fps, &late);
+        assert!(l.phase_concentration > 0.99 && (l.mean_phase - 0.5).abs() < 0.01);
+        assert!(l.bas_aist < 1e-4 && l.bas_aist_excess < -0.2);
     }
 
     #[test]

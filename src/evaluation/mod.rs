@@ -4,8 +4,10 @@
 pub mod beats;
 pub mod feet;
 pub mod seams;
+pub mod structure;
 
 pub use beats::{bas_aist, bas_bailando, motion_beats_aist, BeatScores};
+pub use structure::{structure_score, StructureScore};
 pub use feet::{foot_skating, FootSkating};
 pub use seams::seam_jump_ratio;
 
@@ -14,20 +16,8 @@ use glam::DVec3;
 /// Summed joint speed per frame (m/s): `e(t) = Σ_j ‖p_j(t) − p_j(t−1)‖ · fps`, with
 /// `e(0) = e(1)` so the envelope has one value per frame.
 pub fn kinetic_envelope(positions: &[Vec<DVec3>], fps: f64) -> Vec<f64> {
-    let mut e: Vec<f64> = positions
-        .windows(2)
-        .map(|w| {
-            w[0].iter()
-                .zip(&w[1])
-                .map(|(a, b)| a.distance(*b))
-                .sum::<f64>()
-                * fps
-        })
-        .collect();
-    if let Some(&first) = e.first() {
-        e.insert(0, first);
-    }
-    e
+    let joints = positions.first().map_or(0, Vec::len);
+    crate::motion::accents::summed_speed(positions, joints, fps)
 }
 
 use serde::Serialize;
@@ -49,6 +39,14 @@ pub struct Evaluation {
     /// over the music's 16-beat segments (features z-scored within the dance for
     /// motion, against the music corpus for music).
     pub ssm_correlation: Option<f64>,
+    /// The same on descriptors matching never uses (`structure`), with its Mantel
+    /// p-value; `None` without the audio or with fewer than 3 segments.
+    pub structure: Option<StructureScore>,
+    /// Pearson r over music segments between the music's mean RMS and the dance's mean
+    /// joint speed; `None` with fewer than 3 segments.
+    pub energy_correlation: Option<f64>,
+    /// Largest summed root-relative joint jerk of any frame over its 95th percentile.
+    pub jerk_ratio: f64,
     /// Largest joint-velocity jump at a seam over the largest one elsewhere.
     pub seam_jump_ratio: Option<f64>,
     pub foot_skating: FootSkating,
@@ -63,8 +61,11 @@ pub fn evaluation_unit(clip: &Clip) -> Result<f64, MotionError> {
     Ok(scale.known_unit_m.unwrap_or(scale.unit_m))
 }
 
+/// Every measure; `audio` (mono samples at the analysis rate) adds the structure
+/// measure on descriptors matching does not use.
 pub fn evaluate(
     music: &MusicAnalysis,
+    audio: Option<&[f32]>,
     clip: &Clip,
     seams_s: &[f64],
 ) -> Result<Evaluation, MotionError> {
@@ -84,6 +85,11 @@ pub fn evaluate(
     let envelope = kinetic_envelope(&joint_positions, fps);
     let body = BodyMap::find(&clip.skeleton)?;
     let foot_skating = foot_skating(&points, fps, [body.left.ankle, body.right.ankle]);
+    let structure = audio.and_then(|y| {
+        let m = structure::music_descriptors(y, music);
+        let d = structure::motion_descriptors(&joint_positions, &body, fps, music);
+        structure_score(&m, &d, 0)
+    });
     Ok(Evaluation {
         duration_s: clip.duration_s(),
         fps,
@@ -91,6 +97,9 @@ pub fn evaluate(
         music_beats: music.beats_s.len(),
         beats: BeatScores::compute(&envelope, fps, &music.beats_s),
         ssm_correlation: ssm_correlation(music, clip, &feature_points),
+        structure,
+        energy_correlation: energy_correlation(music, &envelope, joints, fps),
+        jerk_ratio: jerk_ratio(&joint_positions, fps),
         seam_jump_ratio: seam_jump_ratio(&joint_positions, fps, seams_s),
         foot_skating,
         unit_m,
@@ -141,4 +150,53 @@ fn ssm_correlation(
     let a = crate::matching::ssm(&music_z);
     let b = crate::matching::ssm(&motion_z);
     Some(crate::matching::ssm_correlation(&a, &b))
+}
+
+/// Pearson r over the music segments between the mean RMS (linear) and the dance's mean
+/// joint speed (`envelope` / joint count).
+pub fn energy_correlation(
+    music: &MusicAnalysis,
+    envelope: &[f64],
+    joints: usize,
+    fps: f64,
+) -> Option<f64> {
+    let mut loud = Vec::new();
+    let mut speed = Vec::new();
+    for s in &music.segments {
+        let a = ((s.start_s * fps).round() as usize).min(envelope.len());
+        let b = ((s.end_s * fps).round() as usize).min(envelope.len());
+        if b > a {
+            loud.push(10f64.powf(s.energy.loudness_db / 20.0));
+            speed.push(envelope[a..b].iter().sum::<f64>() / (b - a) as f64 / joints.max(1) as f64);
+        }
+    }
+    crate::matching::correlation::pearson(&loud, &speed)
+}
+
+/// Per frame, the summed root-relative joint jerk `Σ_j ‖Δ³(p_j − p_root)‖ · fps³`;
+/// returns its maximum over its 95th percentile (1 for a motion too short to tell).
+pub fn jerk_ratio(positions: &[Vec<DVec3>], fps: f64) -> f64 {
+    if positions.len() < 8 {
+        return 1.0;
+    }
+    let rel = |t: usize, j: usize| positions[t][j] - positions[t][0];
+    let joints = positions[0].len();
+    let mut jerk: Vec<f64> = (3..positions.len())
+        .map(|t| {
+            (0..joints)
+                .map(|j| (rel(t, j) - 3.0 * rel(t - 1, j) + 3.0 * rel(t - 2, j) - rel(t - 3, j)).length())
+                .sum::<f64>()
+                * fps
+                * fps
+                * fps
+        })
+        .collect();
+    let max = jerk.iter().cloned().fold(0.0, f64::max);
+    jerk.sort_by(f64::total_cmp);
+    let p95 = jerk[((jerk.len() - 1) as f64 * 0.95).round() as usize];
+    if p95 > 0.0 {
+        max / p95
+    } else {
+        1.0
+    }
 }

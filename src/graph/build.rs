@@ -16,8 +16,14 @@ pub struct GraphParams {
     pub window_samples: usize,
     /// A transition needs an RMS joint distance below this, in metres.
     pub max_rms_m: f64,
-    /// At most this many transitions leave a node (the closest ones).
+    /// At most this many transitions leave a node (the closest ones) ...
     pub max_transitions_per_node: usize,
+    /// ... plus the closest this many into every other group (style), so that a style
+    /// with fewer clips is not crowded out by the nearest poses of a larger one ...
+    pub per_other_group: usize,
+    /// ... which may be up to this far apart (metres, RMS): a style whose poses differ
+    /// from all others still gets a way in and out.
+    pub max_rms_other_group_m: f64,
 }
 
 impl Default for GraphParams {
@@ -27,6 +33,8 @@ impl Default for GraphParams {
             window_samples: 5,
             max_rms_m: 0.15,
             max_transitions_per_node: 12,
+            per_other_group: 2,
+            max_rms_other_group_m: 0.2,
         }
     }
 }
@@ -35,6 +43,8 @@ impl Default for GraphParams {
 #[derive(Debug, Clone)]
 pub struct NodeInput {
     pub clip: usize,
+    /// Group (e.g. style) of the clip, for [`GraphParams::per_other_group`].
+    pub group: usize,
     pub first_beat: usize,
     pub beat_count: usize,
     /// Joint positions (metres, y up) of the window centred on the segment's
@@ -117,6 +127,7 @@ fn is_natural(a: &NodeInput, b: &NodeInput) -> bool {
 /// Transitions A→B where A's end window is close to B's start window.
 fn transition_edges(nodes: &[NodeInput], params: &GraphParams) -> Vec<BuiltEdge> {
     let max_cost = params.max_rms_m * params.max_rms_m;
+    let max_other = params.max_rms_other_group_m.max(params.max_rms_m).powi(2);
     nodes
         .par_iter()
         .enumerate()
@@ -127,7 +138,8 @@ fn transition_edges(nodes: &[NodeInput], params: &GraphParams) -> Vec<BuiltEdge>
                 .filter(|(_, b)| !is_natural(a, b) && b.start_window.len() == a.end_window.len())
                 .filter_map(|(j, b)| {
                     let (alignment, cost) = align_point_clouds(&a.end_window, &b.start_window);
-                    (cost <= max_cost).then_some(BuiltEdge {
+                    let limit = if b.group == a.group { max_cost } else { max_other };
+                    (cost <= limit).then_some(BuiltEdge {
                         from: i,
                         to: j,
                         natural: false,
@@ -137,8 +149,21 @@ fn transition_edges(nodes: &[NodeInput], params: &GraphParams) -> Vec<BuiltEdge>
                 })
                 .collect();
             found.sort_by(|x, y| x.cost.total_cmp(&y.cost).then(x.to.cmp(&y.to)));
-            found.truncate(params.max_transitions_per_node);
-            found.into_iter()
+            let mut kept = Vec::new();
+            let mut per_group: std::collections::HashMap<usize, usize> = Default::default();
+            for (rank, e) in found.into_iter().enumerate() {
+                let g = nodes[e.to].group;
+                let other = g != a.group;
+                let count = per_group.entry(g).or_insert(0);
+                let close = e.cost <= params.max_rms_m;
+                if (close && rank < params.max_transitions_per_node)
+                    || (other && *count < params.per_other_group)
+                {
+                    *count += 1;
+                    kept.push(e);
+                }
+            }
+            kept.into_iter()
         })
         .collect()
 }
@@ -266,6 +291,7 @@ mod tests {
         let nodes = vec![
             NodeInput {
                 clip: 0,
+                group: 0,
                 first_beat: 0,
                 beat_count: 16,
                 start_window: pose_a.clone(),
@@ -274,6 +300,7 @@ mod tests {
             // Same pose, but turned and moved: must match after alignment.
             NodeInput {
                 clip: 1,
+                group: 0,
                 first_beat: 0,
                 beat_count: 16,
                 start_window: window(2.0, 1.2),
@@ -281,6 +308,7 @@ mod tests {
             },
             NodeInput {
                 clip: 2,
+                group: 0,
                 first_beat: 0,
                 beat_count: 16,
                 start_window: far.clone(),
@@ -310,6 +338,7 @@ mod tests {
         let w = window(0.0, 0.0);
         let mk = |first_beat| NodeInput {
             clip: 0,
+            group: 0,
             first_beat,
             beat_count: 16,
             start_window: w.clone(),

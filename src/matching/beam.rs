@@ -17,6 +17,14 @@ use super::space::MotionSpace;
 pub struct Candidate {
     pub path: Vec<usize>,
     pub ssm_difference: f64,
+    /// What the search minimised: C_S / S + the extra cost (C_S alone without one).
+    pub search_cost: f64,
+}
+
+/// A cost the search adds to the SSM term, step by step: the cost of putting `node` at
+/// segment `t` after `prev` (None at t = 0).
+pub trait StepCost: Sync {
+    fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64;
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +34,8 @@ pub struct BeamOptions {
     /// Keep complete paths within this fraction of the best difference (0.1 = 10 %).
     pub threshold: f64,
     pub max_candidates: usize,
+    /// Candidates differ from each other in at least this fraction of segments (0: any).
+    pub diversity: f64,
     pub parallel: bool,
 }
 
@@ -36,6 +46,7 @@ impl Default for BeamOptions {
             per_node: 8,
             threshold: 0.10,
             max_candidates: 32,
+            diversity: 0.0,
             parallel: true,
         }
     }
@@ -43,8 +54,10 @@ impl Default for BeamOptions {
 
 #[derive(Debug, Clone, Copy)]
 struct State {
-    /// Sum of squares so far (C_t).
+    /// What the search minimises: C_t / scale + the extra cost so far.
     cost: f64,
+    /// Sum of squares so far (C_t).
+    ssm: f64,
     node: u32,
     /// Index into the previous layer.
     parent: u32,
@@ -146,17 +159,47 @@ pub fn beam_search(
     segments: usize,
     opts: &BeamOptions,
 ) -> Vec<Candidate> {
+    beam_search_with(space, music_ssm, segments, None, opts)
+}
+
+/// [`beam_search`] minimising `C_S / S + Σ_t extra(t, prev, node)` instead of C_S alone
+/// (the SSM term scaled by the length so both grow alike); candidates are kept within
+/// `threshold` of the best of that, and still report their Eq. 8 difference.
+pub fn beam_search_with(
+    space: &MotionSpace,
+    music_ssm: &[f64],
+    segments: usize,
+    extra: Option<&dyn StepCost>,
+    opts: &BeamOptions,
+) -> Vec<Candidate> {
     let n = space.len();
     if segments == 0 || n == 0 || music_ssm.len() != segments * segments {
         return Vec::new();
     }
+    // With an extra cost, the SSM term is made dimensionless: C_S over what a path with
+    // no relation to the music would score, S(S−1) times the music SSM's variance.
+    let scale = if extra.is_some() {
+        let off: Vec<f64> = (0..segments)
+            .flat_map(|i| (0..segments).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| music_ssm[i * segments + j])
+            .collect();
+        let mean = off.iter().sum::<f64>() / off.len().max(1) as f64;
+        let var = off.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / off.len().max(1) as f64;
+        (segments * (segments - 1)) as f64 * var.max(1e-6)
+    } else {
+        1.0
+    };
+    let first = |i: usize| extra.map_or(0.0, |x| x.step(0, None, i));
     if segments == 1 {
-        return (0..n)
+        let mut all: Vec<Candidate> = (0..n)
             .map(|i| Candidate {
                 path: vec![i],
                 ssm_difference: 0.0,
+                search_cost: first(i),
             })
             .collect();
+        all.sort_by(|a, b| a.search_cost.total_cmp(&b.search_cost));
+        return all;
     }
     let per_node = opts.per_node.clamp(1, u16::MAX as usize);
     let width = opts.beam_width.max(1);
@@ -164,11 +207,17 @@ pub fn beam_search(
     // keep the lowest indices.
     let mut layers: Vec<Vec<State>> = vec![(0..n as u32)
         .map(|i| State {
-            cost: 0.0,
+            cost: first(i as usize),
+            ssm: 0.0,
             node: i,
             parent: 0,
         })
         .collect()];
+    if extra.is_some() {
+        // With an extra cost the first layer is no longer all ties: order it (all kept).
+        let first_layer = layers.pop().expect("first layer");
+        layers.push(select(first_layer, n, per_node, n, opts.parallel));
+    }
     for t in 1..segments {
         let prev = layers.last().expect("at least one layer");
         let expand = |(pi, s): (usize, &State)| {
@@ -177,10 +226,15 @@ pub fn beam_search(
             space
                 .successors(s.node as usize)
                 .iter()
-                .map(|&next| State {
-                    cost: s.cost + step_cost(space, music_ssm, segments, &prefix, next as usize),
-                    node: next,
-                    parent: pi as u32,
+                .map(|&next| {
+                    let d = step_cost(space, music_ssm, segments, &prefix, next as usize);
+                    let x = extra.map_or(0.0, |x| x.step(t, Some(s.node as usize), next as usize));
+                    State {
+                        cost: s.cost + d / scale + x,
+                        ssm: s.ssm + d,
+                        node: next,
+                        parent: pi as u32,
+                    }
                 })
                 .collect::<Vec<_>>()
         };
@@ -198,19 +252,31 @@ pub fn beam_search(
         layers.push(next);
     }
     let finals = layers.pop().expect("last layer");
-    let best = finals[0].cost.max(0.0).sqrt();
-    let limit = best * (1.0 + opts.threshold.max(0.0)) + 1e-12;
-    let mut out = Vec::new();
+    let best = finals[0].cost.max(0.0);
+    let within = |c: f64| {
+        if extra.is_some() {
+            c <= best * (1.0 + opts.threshold.max(0.0)) + 1e-12
+        } else {
+            // Without an extra cost the threshold is on Eq. 8 itself, sqrt(C_S).
+            c.max(0.0).sqrt() <= best.sqrt() * (1.0 + opts.threshold.max(0.0)) + 1e-12
+        }
+    };
+    let min_differ = (opts.diversity.clamp(0.0, 1.0) * segments as f64).ceil() as usize;
+    let mut out: Vec<Candidate> = Vec::new();
     let mut path = Vec::with_capacity(segments);
     for s in finals.iter() {
-        let diff = s.cost.max(0.0).sqrt();
-        if diff > limit || out.len() >= opts.max_candidates.max(1) {
+        if !within(s.cost) || out.len() >= opts.max_candidates.max(1) {
             break;
         }
         path_of(&layers, s, &mut path);
+        let differs = |c: &Candidate| c.path.iter().zip(&path).filter(|(a, b)| a != b).count();
+        if min_differ > 0 && out.iter().any(|c| differs(c) < min_differ) {
+            continue;
+        }
         out.push(Candidate {
             path: path.clone(),
-            ssm_difference: diff,
+            ssm_difference: s.ssm.max(0.0).sqrt(),
+            search_cost: s.cost,
         });
     }
     out

@@ -14,29 +14,42 @@ pub const DEFAULT_MODEL_NAME: &str = "default";
 /// sources report direction and significance, not a value on our features.
 pub const ASSUMED_R: f64 = 0.5;
 
-const SHIRATORI: &str =
-    "Shiratori, Nakazawa & Ikeuchi 2006, Dancing-to-music character animation (CGF 25(3)): \
-motion intensity is matched to music intensity, segment by segment";
-const BURGER_FLUX: &str =
-    "Burger, Thompson, Luck, Saarikallio & Toiviainen 2013, Front. Psychol. 4:183: \
-spectral flux and percussiveness relate to head and hand movement";
 const BURGER_PULSE: &str =
-    "Burger et al. 2013, Front. Psychol. 4:183: clear pulses are embodied with the whole \
-body (more movement of various body parts)";
-const NYMOEN: &str =
-    "Nymoen, Torresen, Godøy & Jensenius 2011, sound tracing (CMMR): impulsive sounds give \
-higher onset acceleration";
+    "Burger, Thompson, Luck, Saarikallio & Toiviainen 2013, Front. Psychol. 4:183: clear pulses are \
+embodied with the whole body (more movement of various body parts)";
+const SHIRATORI_LOUD: &str =
+    "Shiratori, Nakazawa & Ikeuchi 2006, Dancing-to-music character animation (CGF 25(3)): \
+the music's intensity (its spectral power, i.e. loudness) is matched to the motion's \
+intensity (joint speed) segment by segment";
+const VAN_DYCK: &str =
+    "Van Dyck, Moelants, Demey, Deweppe, Coussement & Leman 2013, The impact of the bass \
+drum on human dance movement (Music Perception 30(4)): a louder beat made dancers move \
+more intensely";
 
-/// (music name, motion name, kind, sign, source).
+/// (music name, motion name, kind, sign, source). docs/correlation-model.md says why the
+/// spectral-flux pairs of earlier versions are left out.
 const PAIRS: &[(&str, &str, PairKind, i8, &str)] = &[
     (
-        "flux_mean",
+        "loudness_db",
         "velocity_mean",
         PairKind::Level,
         1,
-        BURGER_FLUX,
+        SHIRATORI_LOUD,
     ),
-    ("flux_mean", "acceleration_mean", PairKind::Level, 1, NYMOEN),
+    (
+        "loudness_db",
+        "velocity_mean",
+        PairKind::Delta,
+        1,
+        SHIRATORI_LOUD,
+    ),
+    (
+        "loudness_db",
+        "acceleration_mean",
+        PairKind::Level,
+        1,
+        VAN_DYCK,
+    ),
     (
         "beat_sum",
         "velocity_mean",
@@ -44,7 +57,6 @@ const PAIRS: &[(&str, &str, PairKind, i8, &str)] = &[
         1,
         BURGER_PULSE,
     ),
-    ("flux_mean", "velocity_mean", PairKind::Delta, 1, SHIRATORI),
 ];
 
 /// The literature model, resolved against the feature names of this build;

@@ -22,6 +22,7 @@ pub fn exhaustive_search(
         dfs(space, music_ssm, segments, &mut path, 0.0, &mut best);
     }
     best.map(|(cost, path)| Candidate {
+        search_cost: cost,
         path,
         ssm_difference: cost.max(0.0).sqrt(),
     })

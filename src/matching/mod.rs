@@ -14,18 +14,30 @@ pub mod default_model;
 pub mod exhaustive;
 pub mod normalize;
 pub mod random_walk;
+pub mod song;
 pub mod space;
 pub mod ssm;
 
-pub use beam::{beam_search, BeamOptions, Candidate};
+pub use beam::{beam_search, beam_search_with, BeamOptions, Candidate, StepCost};
+pub use song::{match_song, song_graph, SongFilter, SongGraph, SongMatch, SongMusic};
 pub use correlation::{learn, CorrelationModel, ExamplePair, FeaturePair, PairKind};
 pub use default_model::default_model;
 pub use normalize::FeatureStats;
 pub use space::{MotionSpace, DEFAULT_CACHE_BYTES};
 pub use ssm::{ssm, ssm_correlation, ssm_difference};
 
-use crate::generate::Strategy;
+use serde::{Deserialize, Serialize};
+
 use crate::graph::MotionGraph;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Strategy {
+    /// The method: self-similarity matching plus correlation re-ranking.
+    Matched,
+    /// The paper's baseline: a random walk through the graph, beats aligned.
+    Random,
+}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct MatchOptions {
@@ -39,6 +51,11 @@ pub struct MatchOptions {
     pub max_candidates: usize,
     /// Memory allowed for the pairwise motion-distance cache.
     pub cache_bytes: usize,
+    /// Weight of the correlation deviation (Eq. 12) inside the search, against the SSM
+    /// term `C_S / S`; 0 searches on Eq. 8 alone, as the paper's step 1 does.
+    pub correlation_weight: f64,
+    /// Candidates differ from each other in at least this fraction of segments.
+    pub diversity: f64,
     /// Use rayon inside the search.
     pub parallel: bool,
 }
@@ -52,6 +69,8 @@ impl Default for MatchOptions {
             threshold: b.threshold,
             max_candidates: b.max_candidates,
             cache_bytes: space::DEFAULT_CACHE_BYTES,
+            correlation_weight: 0.0,
+            diversity: b.diversity,
             parallel: b.parallel,
         }
     }
@@ -64,6 +83,7 @@ impl MatchOptions {
             per_node: self.per_node,
             threshold: self.threshold,
             max_candidates: self.max_candidates,
+            diversity: self.diversity,
             parallel: self.parallel,
         }
     }
@@ -82,6 +102,12 @@ impl MatchOptions {
         if self.max_candidates == 0 {
             return bad("max_candidates must be at least 1");
         }
+        if !(self.correlation_weight.is_finite() && self.correlation_weight >= 0.0) {
+            return bad("correlation_weight must be a finite number >= 0");
+        }
+        if !(0.0..=1.0).contains(&self.diversity) {
+            return bad("diversity must be within 0..=1");
+        }
         Ok(())
     }
 }
@@ -98,6 +124,13 @@ pub struct MatchResult {
     pub candidates: usize,
     /// Pearson r between the upper triangles of the two SSMs (evaluation).
     pub ssm_correlation: f64,
+    /// Rank (0 = best search cost) of the candidate step 2 chose.
+    pub winner_rank: usize,
+    /// Mean fraction of segments in which two candidates differ.
+    pub candidate_diversity: f64,
+    /// The music's and the chosen path's self-similarity matrices, row-major.
+    pub music_ssm: Vec<f64>,
+    pub motion_ssm: Vec<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -124,6 +157,8 @@ pub enum MatchError {
     InvalidOption(String),
     #[error("the motion graph has no path of {segments} segments")]
     NoPath { segments: usize },
+    #[error("the library has no motion of style `{0}`")]
+    NoStyle(String),
 }
 
 impl MatchError {
@@ -139,6 +174,7 @@ impl MatchError {
             MatchError::InvalidModel(_) => "invalid_correlation_model",
             MatchError::InvalidOption(_) => "invalid_option",
             MatchError::NoPath { .. } => "no_path",
+            MatchError::NoStyle(_) => "unknown_style",
         }
     }
 }
@@ -184,39 +220,125 @@ pub fn choose_path_in(
         return Err(MatchError::NoSegments);
     }
     let music = normalize::normalise_music(music_features, music_stats.0, music_stats.1)?;
-    model.validate(music[0].len(), space.dims())?;
+    search(space, &music, &music, model, strategy, seed, opts)
+}
+
+/// The correlation deviation (Eq. 12) of putting a node at a segment, as a search cost.
+struct Deviation<'a> {
+    model: &'a CorrelationModel,
+    music: &'a [Vec<f64>],
+    space: &'a MotionSpace,
+    weight: f64,
+}
+
+impl StepCost for Deviation<'_> {
+    fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64 {
+        let y = self.space.features(node);
+        let x = &self.music[t];
+        let mut d = 0.0;
+        for p in &self.model.pairs {
+            match p.kind {
+                PairKind::Level => d += (p.predict(x[p.music_feature]) - y[p.motion_feature]).abs(),
+                PairKind::Delta => {
+                    if let Some(prev) = prev {
+                        let dx = x[p.music_feature] - self.music[t - 1][p.music_feature];
+                        let dy = y[p.motion_feature] - self.space.features(prev)[p.motion_feature];
+                        d += (p.predict(dx) - dy).abs();
+                    }
+                }
+            }
+        }
+        self.weight * d
+    }
+}
+
+/// Mean fraction of segments in which two candidates differ, over all pairs (0 for one).
+fn diversity(paths: &[&[usize]]) -> f64 {
+    let mut total = 0.0;
+    let mut pairs = 0usize;
+    for i in 0..paths.len() {
+        for j in 0..i {
+            let s = paths[i].len().max(1);
+            let differ = paths[i].iter().zip(paths[j]).filter(|(a, b)| a != b).count();
+            total += differ as f64 / s as f64;
+            pairs += 1;
+        }
+    }
+    if pairs == 0 {
+        0.0
+    } else {
+        total / pairs as f64
+    }
+}
+
+/// Both steps on normalised music: `music` (segments × 30) for the SSM, `correlates`
+/// (segments × the model's music features) for Eq. 12.
+pub fn search(
+    space: &MotionSpace,
+    music: &[Vec<f64>],
+    correlates: &[Vec<f64>],
+    model: &CorrelationModel,
+    strategy: Strategy,
+    seed: u64,
+    opts: &MatchOptions,
+) -> Result<MatchResult, MatchError> {
+    opts.validate()?;
+    if music.is_empty() || correlates.len() != music.len() {
+        return Err(MatchError::NoSegments);
+    }
+    model.validate(correlates[0].len(), space.dims())?;
     let segments = music.len();
-    let music_ssm = ssm(&music);
+    let music_ssm = ssm(music);
     let motion_rows =
         |path: &[usize]| -> Vec<&[f64]> { path.iter().map(|&i| space.features(i)).collect() };
-    let finish = |path: Vec<usize>, candidates: usize| {
+    let finish = |path: Vec<usize>, candidates: usize, rank: usize, diversity: f64| {
         let motion_ssm = space.path_ssm(&path);
         MatchResult {
             ssm_difference: ssm_difference(&music_ssm, &motion_ssm),
-            correlation_cost: model.deviation(&music, &motion_rows(&path)),
+            correlation_cost: model.deviation(correlates, &motion_rows(&path)),
             candidates,
             ssm_correlation: ssm_correlation(&music_ssm, &motion_ssm),
+            winner_rank: rank,
+            candidate_diversity: diversity,
+            music_ssm: music_ssm.clone(),
+            motion_ssm,
             path,
         }
     };
     match strategy {
-        Strategy::Random => Ok(finish(random_walk::random_walk(space, segments, seed)?, 1)),
+        Strategy::Random => Ok(finish(
+            random_walk::random_walk(space, segments, seed)?,
+            1,
+            0,
+            0.0,
+        )),
         Strategy::Matched => {
-            let found = beam_search(space, &music_ssm, segments, &opts.beam());
+            // Eq. 12 made dimensionless too: per segment and pair.
+            let cost = Deviation {
+                model,
+                music: correlates,
+                space,
+                weight: opts.correlation_weight
+                    / (segments as f64 * model.pairs.len().max(1) as f64),
+            };
+            let extra: Option<&dyn StepCost> =
+                (opts.correlation_weight > 0.0 && !model.pairs.is_empty()).then_some(&cost);
+            let found = beam_search_with(space, &music_ssm, segments, extra, &opts.beam());
             if found.is_empty() {
                 return Err(MatchError::NoPath { segments });
             }
             let count = found.len();
-            // Smallest deviation wins; ties go to the better SSM match (the
+            let spread = diversity(&found.iter().map(|c| c.path.as_slice()).collect::<Vec<_>>());
+            // Step 2: the smallest deviation wins; ties go to the better search cost (the
             // candidates come best first), so the choice is deterministic.
-            let best = found
+            let (rank, best) = found
                 .into_iter()
-                .map(|c| (model.deviation(&music, &motion_rows(&c.path)), c))
+                .map(|c| (model.deviation(correlates, &motion_rows(&c.path)), c))
                 .enumerate()
                 .min_by(|(ia, (da, _)), (ib, (db, _))| da.total_cmp(db).then(ia.cmp(ib)))
-                .map(|(_, (_, c))| c)
+                .map(|(i, (_, c))| (i, c))
                 .expect("at least one candidate");
-            Ok(finish(best.path, count))
+            Ok(finish(best.path, count, rank, spread))
         }
     }
 }

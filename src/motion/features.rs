@@ -316,3 +316,23 @@ pub fn features_with_map(
     debug_assert_eq!(out.len(), FEATURE_COUNT);
     Ok(out)
 }
+
+/// How each feature scales when the same motion plays `speed` times as fast (clip seconds
+/// per second shown): rates scale with the speed (velocity, direction change, density),
+/// accelerations with its square, variances with the square of their feature's scale;
+/// postural features and the step count do not change. `exponent(i)` is that power.
+pub fn speed_exponent(index: usize) -> i32 {
+    match NAMES[index] {
+        "velocity_mean" | "velocity_range" | "direction_change_mean"
+        | "direction_change_range" | "density" | "density_range" => 1,
+        "velocity_var" | "direction_change_var" | "density_var" | "acceleration_mean"
+        | "acceleration_range" => 2,
+        "acceleration_var" => 4,
+        _ => 0,
+    }
+}
+
+/// The 37 features of a motion as it looks played at `speed` (see [`speed_exponent`]).
+pub fn rendered_at(features: &[f64; FEATURE_COUNT], speed: f64) -> [f64; FEATURE_COUNT] {
+    std::array::from_fn(|i| features[i] * speed.powi(speed_exponent(i)))
+}

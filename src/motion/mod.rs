@@ -1,26 +1,35 @@
-//! Motion capture: BVH in, skeleton and forward kinematics, motion beats,
-//! 16-beat segments and their 37 features.
+//! Motion capture: BVH in, skeleton and forward kinematics, glitch repair, motion beats and
+//! accents, 4-beat units, and the 37 features of a stretch of motion.
 //!
 //! The types below are the contract the rest of the pipeline builds on
 //! (store, graph, synthesis); the functions that fill them live in submodules.
 
 use serde::{Deserialize, Serialize};
 
+pub mod accents;
 pub mod analysis;
 pub mod beats;
 pub mod body;
 pub mod bvh;
+pub mod ease;
 pub mod error;
 pub mod features;
 pub mod fk;
+pub mod footlock;
+pub mod glitch;
 pub mod retarget;
 pub mod rotation;
+pub mod stored;
 pub mod units;
 
-pub use analysis::{analyze, AnalysisOptions, MotionAnalysis, MotionSegment};
+pub use accents::Accent;
+pub use analysis::{
+    analyze, repair_and_analyze, AnalysisOptions, MotionAnalysis, MotionSegment, MotionUnit,
+};
 pub use bvh::{load_file, parse_bvh};
 pub use error::MotionError;
 pub use features::{feature_names, segment_features};
+pub use stored::StoredClip;
 
 /// One channel of a BVH joint, in file order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

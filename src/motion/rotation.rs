@@ -101,3 +101,19 @@ pub fn angle_between(a: DQuat, b: DQuat) -> f64 {
     let d = a.normalize().dot(b.normalize()).abs().min(1.0);
     2.0 * d.acos()
 }
+
+/// One joint's channel values from its local translation and rotation, in the order of
+/// `channels` (position channels take the translation's component, rotation channels the
+/// Euler angles of [`euler_for_channels`]). `out` holds `channels.len()` values.
+pub fn write_local(channels: &[Channel], translation: DVec3, rotation: DQuat, out: &mut [f64]) {
+    let euler = euler_for_channels(rotation, channels);
+    let mut k = 0;
+    for (c, o) in channels.iter().zip(out.iter_mut()) {
+        if let Some(axis) = position_axis(*c) {
+            *o = translation[axis];
+        } else if rotation_axis(*c).is_some() {
+            *o = euler[k];
+            k += 1;
+        }
+    }
+}

@@ -45,6 +45,10 @@ pub struct MusicAnalysis {
     pub sample_rate: u32,
     pub tempo_bpm: f64,
     pub beats_s: Vec<f64>,
+    /// Onset strength at each beat over the song's 90th percentile of them, clamped to
+    /// `[0, 1]`: how strongly the music marks the beat.
+    #[serde(default)]
+    pub beat_strengths: Vec<f64>,
     pub feature_names: Vec<String>,
     pub segments: Vec<MusicSegment>,
 }
@@ -59,6 +63,27 @@ pub struct MusicSegment {
     pub beat_count: usize,
     /// The 30 features, in the order of `feature_names`.
     pub features: Vec<f64>,
+    /// Loudness and onset density of the segment (not among the 30; used for energy).
+    #[serde(default)]
+    pub energy: SegmentEnergy,
+}
+
+/// How loud and how busy a segment is.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SegmentEnergy {
+    /// Mean of the frame RMS (512-sample frames), in dB full scale.
+    pub loudness_db: f64,
+    /// Mean onset strength (dB of mel flux per frame).
+    pub onset_mean: f64,
+}
+
+/// Energy descriptor names, in the order [`SegmentEnergy::to_vec`] gives them.
+pub const ENERGY_NAMES: [&str; 2] = ["loudness_db", "onset_mean"];
+
+impl SegmentEnergy {
+    pub fn to_vec(self) -> Vec<f64> {
+        vec![self.loudness_db, self.onset_mean]
+    }
 }
 
 /// Caps checked before (and while) decoding.
@@ -83,15 +108,29 @@ pub fn feature_names() -> [&'static str; 30] {
     features::FEATURE_NAMES
 }
 
+/// The music side of the correlation model: the 30 features, then [`ENERGY_NAMES`].
+pub fn correlate_names() -> Vec<&'static str> {
+    features::FEATURE_NAMES
+        .iter()
+        .chain(ENERGY_NAMES.iter())
+        .copied()
+        .collect()
+}
+
 /// Decode, resample, track beats, cut segments and compute their features.
 /// CPU-bound and synchronous; decoder panics on crafted input become errors.
 pub fn analyze_bytes(bytes: &[u8], limits: &Limits) -> Result<MusicAnalysis, MusicError> {
+    analyze_samples(&decode_mono(bytes, limits)?)
+}
+
+/// Decode and resample to mono at [`SAMPLE_RATE`]; decoder panics on crafted input
+/// become errors.
+pub fn decode_mono(bytes: &[u8], limits: &Limits) -> Result<Vec<f32>, MusicError> {
     let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         decode::decode(bytes, limits)
     }))
     .map_err(|_| MusicError::DecodeFailed("the decoder crashed on this file".into()))??;
-    let mono = resample::resample(&decoded.samples, decoded.sample_rate, SAMPLE_RATE)?;
-    analyze_samples(&mono)
+    resample::resample(&decoded.samples, decoded.sample_rate, SAMPLE_RATE)
 }
 
 pub fn analyze_file(path: &Path, limits: &Limits) -> Result<MusicAnalysis, MusicError> {
@@ -189,6 +228,7 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         let pframe = |s: f64| ((s * sr - centre) / pitch.hop_in as f64).ceil().max(0.0) as usize;
         features::pitch::features(&pitch, pframe(start_s), pframe(end_s), &mut f);
         debug_assert_eq!(f.len(), 30);
+        let energy = segment_energy(&timbral.rms, &bt.onset, a, b);
         for v in f.iter_mut() {
             if !v.is_finite() {
                 *v = 0.0;
@@ -200,6 +240,7 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
             first_beat: first,
             beat_count: count,
             features: f,
+            energy,
         });
         first += count;
     }
@@ -207,8 +248,46 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         duration_s,
         sample_rate: SAMPLE_RATE,
         tempo_bpm: bt.tempo_bpm,
+        beat_strengths: beat_strengths(&bt.onset, &bt.beat_frames),
         beats_s,
         feature_names: feature_names().iter().map(|s| s.to_string()).collect(),
         segments,
     })
+}
+
+/// Mean RMS (dB) and mean onset strength over frames `[a, b)`.
+fn segment_energy(rms: &[f32], onset: &[f32], a: usize, b: usize) -> SegmentEnergy {
+    let mean = |x: &[f32]| {
+        let (a, b) = (a.min(x.len()), b.min(x.len()));
+        if b > a {
+            x[a..b].iter().map(|&v| v as f64).sum::<f64>() / (b - a) as f64
+        } else {
+            0.0
+        }
+    };
+    SegmentEnergy {
+        loudness_db: 20.0 * mean(rms).max(1e-5).log10(),
+        onset_mean: mean(onset),
+    }
+}
+
+/// Onset strength at each beat (the envelope's maximum within ±2 frames, ±46 ms), over
+/// the 90th percentile of those values, clamped to `[0, 1]`.
+pub fn beat_strengths(onset: &[f32], beats: &[usize]) -> Vec<f64> {
+    let raw: Vec<f64> = beats
+        .iter()
+        .map(|&f| {
+            let (a, b) = (f.saturating_sub(2), (f + 3).min(onset.len()));
+            onset[a.min(b)..b].iter().fold(0f32, |m, &v| m.max(v)) as f64
+        })
+        .collect();
+    let mut sorted = raw.clone();
+    sorted.sort_by(f64::total_cmp);
+    let p90 = sorted
+        .get(((sorted.len().max(1) - 1) as f64 * 0.9).round() as usize)
+        .copied()
+        .unwrap_or(0.0);
+    raw.iter()
+        .map(|v| if p90 > 0.0 { (v / p90).min(1.0) } else { 1.0 })
+        .collect()
 }

@@ -1,19 +1,21 @@
-//! The motion graph in SQLite: rebuilt inside the ingest transaction, loaded
-//! once at start-up for generation.
+//! The motion graph in SQLite: units (`segments`), unit edges (`edges`) and windows,
+//! rebuilt inside the ingest transaction by `graph::assemble`, loaded once at start-up.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use serde::Serialize;
 use sqlx::{Row, Sqlite, SqlitePool, Transaction};
 
-use super::blob::{blob_to_f64s, f32_blob_to_f64s};
+use super::blob::{blob_to_f64s, f32_blob_to_f64s, f64s_to_blob};
 use super::{Library, StoreError, StoredClip};
-use crate::graph::{self, Edge, GraphParams, MotionGraph, Node, NodeInput};
-use crate::motion::fk::FkPlan;
+use crate::graph::{self, GraphParams, MotionGraph, Node, Unit};
 use crate::motion::Skeleton;
 
+/// Layout of the stored graph: 1 = 16-beat segments as nodes, 2 = units and windows.
+pub const GRAPH_FORMAT: i64 = 2;
+
 /// Run CPU-heavy work from async code without stalling a multi-threaded runtime.
-fn blocking<T>(f: impl FnOnce() -> T) -> T {
+pub(crate) fn blocking<T>(f: impl FnOnce() -> T) -> T {
     match tokio::runtime::Handle::try_current() {
         Ok(h) if h.runtime_flavor() == tokio::runtime::RuntimeFlavor::MultiThread => {
             tokio::task::block_in_place(f)
@@ -26,7 +28,7 @@ fn corrupt(what: impl std::fmt::Display) -> StoreError {
     StoreError::Corrupt(what.to_string())
 }
 
-async fn skeleton_of(
+pub(crate) async fn skeleton_of(
     conn: &mut sqlx::SqliteConnection,
     library_id: i64,
 ) -> Result<(Skeleton, f64), StoreError> {
@@ -40,13 +42,13 @@ async fn skeleton_of(
     Ok((skeleton, row.get::<Option<f64>, _>(1).unwrap_or(1.0)))
 }
 
-async fn clips_of(
+pub(crate) async fn clips_of(
     conn: &mut sqlx::SqliteConnection,
     library_id: i64,
 ) -> Result<Vec<StoredClip>, StoreError> {
     let rows = sqlx::query(
-        "SELECT id, name, style, fps, frame_count, channel_count, frames, beats_json, tempo_bpm \
-         FROM clips WHERE library_id = ? ORDER BY id",
+        "SELECT id, name, style, fps, frame_count, channel_count, frames, beats_json, tempo_bpm, \
+         accents_json FROM clips WHERE library_id = ? ORDER BY id",
     )
     .bind(library_id)
     .fetch_all(&mut *conn)
@@ -65,6 +67,8 @@ async fn clips_of(
             }
             let beat_frames = serde_json::from_str(r.get::<&str, _>(7))
                 .map_err(|e| corrupt(format!("beats of clip {name}: {e}")))?;
+            let accents = serde_json::from_str(r.get::<&str, _>(9))
+                .map_err(|e| corrupt(format!("accents of clip {name}: {e}")))?;
             Ok(StoredClip {
                 id: r.get(0),
                 name,
@@ -74,30 +78,21 @@ async fn clips_of(
                 channel_count,
                 values,
                 beat_frames,
+                accents,
                 tempo_bpm: r.get(8),
             })
         })
         .collect()
 }
 
-/// A segment row, as needed by the graph.
-struct SegmentRow {
-    id: i64,
-    clip_id: i64,
-    first_beat: usize,
-    start_frame: usize,
-    end_frame: usize,
-    beat_frames: Vec<f64>,
-    features: Vec<f64>,
-    in_graph: bool,
-}
-
-async fn segments_of(
+/// Every unit of the library, with the database ids of its rows, in clip order.
+async fn units_of(
     conn: &mut sqlx::SqliteConnection,
     library_id: i64,
-) -> Result<Vec<SegmentRow>, StoreError> {
+    clip_index: &HashMap<i64, usize>,
+) -> Result<Vec<Unit>, StoreError> {
     let rows = sqlx::query(
-        "SELECT id, clip_id, first_beat, start_frame, end_frame, beat_frames_json, features, in_graph \
+        "SELECT id, clip_id, first_beat, start_frame, end_frame, beat_frames_json \
          FROM segments WHERE library_id = ? ORDER BY clip_id, ordinal",
     )
     .bind(library_id)
@@ -106,53 +101,23 @@ async fn segments_of(
     rows.into_iter()
         .map(|r| {
             let id: i64 = r.get(0);
-            Ok(SegmentRow {
-                id,
-                clip_id: r.get(1),
+            let clip = *clip_index
+                .get(&r.get::<i64, _>(1))
+                .ok_or_else(|| corrupt(format!("unit {id} belongs to no clip")))?;
+            Ok(Unit {
+                segment_id: id,
+                clip,
                 first_beat: r.get::<i64, _>(2) as usize,
                 start_frame: r.get::<i64, _>(3) as usize,
                 end_frame: r.get::<i64, _>(4) as usize,
                 beat_frames: serde_json::from_str(r.get::<&str, _>(5))
-                    .map_err(|e| corrupt(format!("beats of segment {id}: {e}")))?,
-                features: blob_to_f64s(r.get::<&[u8], _>(6))
-                    .ok_or_else(|| corrupt(format!("features of segment {id}")))?,
-                in_graph: r.get::<i64, _>(7) != 0,
+                    .map_err(|e| corrupt(format!("beats of unit {id}: {e}")))?,
             })
         })
         .collect()
 }
 
-/// Joint positions (metres) sampled over a window centred on `frame`.
-fn pose_window(
-    plan: &FkPlan,
-    clip: &StoredClip,
-    unit_m: f64,
-    frame: usize,
-    params: &GraphParams,
-) -> Vec<[f64; 3]> {
-    let n = params.window_samples.max(1);
-    let half = params.window_s * 0.5 * clip.fps;
-    let (mut pos, mut rot) = (Vec::new(), Vec::new());
-    let mut out = Vec::with_capacity(n * plan.joint_count());
-    for k in 0..n {
-        let t = if n == 1 {
-            0.0
-        } else {
-            -half + 2.0 * half * k as f64 / (n - 1) as f64
-        };
-        let f = (frame as f64 + t)
-            .round()
-            .clamp(0.0, (clip.frame_count - 1) as f64) as usize;
-        plan.pose(clip.frame(f), &mut pos, &mut rot);
-        out.extend(
-            pos.iter()
-                .map(|p| [p.x * unit_m, p.y * unit_m, p.z * unit_m]),
-        );
-    }
-    out
-}
-
-/// Recompute every edge of the library and which segments are in the graph.
+/// Recompute the unit edges, the windows and which of them are in the graph.
 pub async fn rebuild_graph(
     tx: &mut Transaction<'_, Sqlite>,
     library_id: i64,
@@ -160,39 +125,24 @@ pub async fn rebuild_graph(
 ) -> Result<(), StoreError> {
     let (skeleton, unit_m) = skeleton_of(tx, library_id).await?;
     let clips = clips_of(tx, library_id).await?;
-    let segments = segments_of(tx, library_id).await?;
     let clip_index: HashMap<i64, usize> =
         clips.iter().enumerate().map(|(i, c)| (c.id, i)).collect();
+    let units = units_of(tx, library_id, &clip_index).await?;
+    let built = blocking(|| graph::assemble(&skeleton, unit_m, &clips, &units, params))
+        .map_err(|e| corrupt(format!("graph of the stored clips: {e}")))?;
 
-    let built = blocking(|| {
-        let plan = FkPlan::new(&skeleton);
-        let inputs: Vec<NodeInput> = segments
-            .iter()
-            .map(|s| {
-                let clip = &clips[clip_index[&s.clip_id]];
-                NodeInput {
-                    clip: clip_index[&s.clip_id],
-                    first_beat: s.first_beat,
-                    beat_count: s.beat_frames.len().saturating_sub(1),
-                    start_window: pose_window(&plan, clip, unit_m, s.start_frame, params),
-                    end_window: pose_window(&plan, clip, unit_m, s.end_frame, params),
-                }
-            })
-            .collect();
-        graph::build(&inputs, params)
-    });
-
-    sqlx::query("DELETE FROM edges WHERE library_id = ?")
-        .bind(library_id)
-        .execute(&mut **tx)
-        .await?;
+    for table in ["edges", "windows"] {
+        sqlx::query(&format!("DELETE FROM {table} WHERE library_id = ?"))
+            .bind(library_id)
+            .execute(&mut **tx)
+            .await?;
+    }
     sqlx::query("UPDATE segments SET in_graph = 0 WHERE library_id = ?")
         .bind(library_id)
         .execute(&mut **tx)
         .await?;
-    let edges: Vec<_> = built.component_edges().copied().collect();
-    // Multi-row inserts: one statement per few hundred edges keeps ingest fast.
-    for chunk in edges.chunks(150) {
+    // Multi-row inserts: one statement per few hundred rows keeps ingest fast.
+    for chunk in built.unit_edges.chunks(150) {
         let mut sql = String::from(
             "INSERT INTO edges (library_id, from_segment, to_segment, kind, cost, theta, dx, dz) VALUES ",
         );
@@ -201,8 +151,8 @@ pub async fn rebuild_graph(
         for e in chunk {
             q = q
                 .bind(library_id)
-                .bind(segments[e.from].id)
-                .bind(segments[e.to].id)
+                .bind(units[e.from].segment_id)
+                .bind(units[e.to].segment_id)
                 .bind(if e.natural { "natural" } else { "transition" })
                 .bind(e.cost)
                 .bind(e.alignment.theta)
@@ -211,11 +161,11 @@ pub async fn rebuild_graph(
         }
         q.execute(&mut **tx).await?;
     }
-    let members: Vec<i64> = segments
+    let members: Vec<i64> = units
         .iter()
-        .zip(&built.in_component)
+        .zip(&built.unit_in_component)
         .filter(|(_, &c)| c)
-        .map(|(s, _)| s.id)
+        .map(|(u, _)| u.segment_id)
         .collect();
     for chunk in members.chunks(500) {
         let sql = format!(
@@ -228,13 +178,35 @@ pub async fn rebuild_graph(
         }
         q.execute(&mut **tx).await?;
     }
-    let stats = serde_json::json!({ "params": params, "segments": segments.len(),
-        "graph_nodes": members.len(), "edges": edges.len() });
+    for chunk in built.windows.chunks(100) {
+        let mut sql = String::from(
+            "INSERT INTO windows (library_id, units_json, beats, style, duration_s, features, in_graph) VALUES ",
+        );
+        sql.push_str(&vec!["(?, ?, ?, ?, ?, ?, ?)"; chunk.len()].join(", "));
+        let mut q = sqlx::query(&sql);
+        for w in chunk {
+            let ids: Vec<i64> = w.units.iter().map(|&u| units[u].segment_id).collect();
+            q = q
+                .bind(library_id)
+                .bind(serde_json::to_string(&ids).expect("ids serialise"))
+                .bind(w.beats as i64)
+                .bind(&w.style)
+                .bind(w.duration_s)
+                .bind(f64s_to_blob(&w.features))
+                .bind(w.in_graph as i64);
+        }
+        q.execute(&mut **tx).await?;
+    }
+    let in_graph = built.windows.iter().filter(|w| w.in_graph).count();
+    let stats = serde_json::json!({ "params": params, "units": units.len(),
+        "unit_edges": built.unit_edges.len(), "windows": built.windows.len(),
+        "graph_nodes": in_graph });
     sqlx::query(
-        "UPDATE libraries SET version = version + 1, graph_json = ?, \
+        "UPDATE libraries SET version = version + 1, graph_json = ?, graph_format = ?, \
          updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE id = ?",
     )
     .bind(stats.to_string())
+    .bind(GRAPH_FORMAT)
     .bind(library_id)
     .execute(&mut **tx)
     .await?;
@@ -249,17 +221,28 @@ pub async fn totals(
         "SELECT (SELECT COUNT(*) FROM clips WHERE library_id = ?1), \
                 (SELECT COUNT(*) FROM segments WHERE library_id = ?1), \
                 (SELECT COUNT(*) FROM edges WHERE library_id = ?1), \
-                (SELECT COUNT(*) FROM segments WHERE library_id = ?1 AND in_graph = 1), \
+                (SELECT COUNT(*) FROM windows WHERE library_id = ?1 AND in_graph = 1), \
                 (SELECT version FROM libraries WHERE id = ?1)",
     )
     .bind(library_id)
     .fetch_one(&mut *conn)
     .await?;
+    let per_style = sqlx::query(
+        "SELECT COALESCE(style, 'mixed'), COUNT(*) FROM windows \
+         WHERE library_id = ? AND in_graph = 1 GROUP BY 1 ORDER BY 1",
+    )
+    .bind(library_id)
+    .fetch_all(&mut *conn)
+    .await?
+    .into_iter()
+    .map(|r| (r.get::<String, _>(0), r.get::<i64, _>(1)))
+    .collect();
     Ok(super::ingest::LibraryTotals {
         clips: row.get(0),
-        segments: row.get(1),
+        units: row.get(1),
         edges: row.get(2),
         graph_nodes: row.get(3),
+        nodes_per_style: per_style,
         version: row.get::<Option<i64>, _>(4).unwrap_or(0),
     })
 }
@@ -285,53 +268,29 @@ pub async fn library_totals(
     totals(&mut conn, id).await
 }
 
-/// Load a library (skeleton, clips, graph) for generation.
-pub async fn load_library(pool: &SqlitePool, name: &str) -> Result<Library, StoreError> {
-    let mut conn = pool.acquire().await?;
-    let row = sqlx::query("SELECT id, version, height_m FROM libraries WHERE name = ?")
-        .bind(name)
-        .fetch_optional(&mut *conn)
-        .await?
-        .ok_or_else(|| StoreError::NoSuchLibrary(name.into()))?;
-    let (id, version): (i64, i64) = (row.get(0), row.get(1));
-    let height_m: Option<f64> = row.get(2);
-    let clips = clips_of(&mut conn, id).await?;
-    if clips.is_empty() {
-        return Err(StoreError::EmptyLibrary(name.into()));
-    }
-    let (skeleton, unit_m) = skeleton_of(&mut conn, id).await?;
-    let clip_index: HashMap<i64, usize> =
-        clips.iter().enumerate().map(|(i, c)| (c.id, i)).collect();
-    let segments = segments_of(&mut conn, id).await?;
-    let mut node_of = HashMap::new();
-    let mut nodes = Vec::new();
-    for s in segments.into_iter().filter(|s| s.in_graph) {
-        node_of.insert(s.id, nodes.len());
-        nodes.push(Node {
-            segment_id: s.id,
-            clip: clip_index[&s.clip_id],
-            start_frame: s.start_frame,
-            end_frame: s.end_frame,
-            beat_frames: s.beat_frames,
-            features: s.features,
-        });
-    }
-    let mut edges = vec![Vec::new(); nodes.len()];
+/// The unit edges of the library, grouped by source unit.
+async fn unit_edges_of(
+    conn: &mut sqlx::SqliteConnection,
+    library_id: i64,
+    unit_of: &HashMap<i64, usize>,
+    units: usize,
+) -> Result<Vec<Vec<graph::Edge>>, StoreError> {
     let rows = sqlx::query(
         "SELECT from_segment, to_segment, kind, cost, theta, dx, dz FROM edges \
          WHERE library_id = ? ORDER BY from_segment, to_segment",
     )
-    .bind(id)
+    .bind(library_id)
     .fetch_all(&mut *conn)
     .await?;
+    let mut edges = vec![Vec::new(); units];
     for r in rows {
         let (Some(&a), Some(&b)) = (
-            node_of.get(&r.get::<i64, _>(0)),
-            node_of.get(&r.get::<i64, _>(1)),
+            unit_of.get(&r.get::<i64, _>(0)),
+            unit_of.get(&r.get::<i64, _>(1)),
         ) else {
-            return Err(corrupt("an edge leaves the graph's component"));
+            return Err(corrupt("an edge joins units that do not exist"));
         };
-        edges[a].push(Edge {
+        edges[a].push(graph::Edge {
             to: b,
             natural: r.get::<&str, _>(2) == "natural",
             cost: r.get(3),
@@ -340,11 +299,93 @@ pub async fn load_library(pool: &SqlitePool, name: &str) -> Result<Library, Stor
             dz: r.get(6),
         });
     }
+    Ok(edges)
+}
+
+/// The windows in the graph, in id order.
+async fn windows_of(
+    conn: &mut sqlx::SqliteConnection,
+    library_id: i64,
+    unit_of: &HashMap<i64, usize>,
+) -> Result<Vec<Node>, StoreError> {
+    let rows = sqlx::query(
+        "SELECT id, units_json, beats, style, duration_s, features FROM windows \
+         WHERE library_id = ? AND in_graph = 1 ORDER BY id",
+    )
+    .bind(library_id)
+    .fetch_all(&mut *conn)
+    .await?;
+    rows.into_iter()
+        .map(|r| {
+            let id: i64 = r.get(0);
+            let ids: Vec<i64> = serde_json::from_str(r.get::<&str, _>(1))
+                .map_err(|e| corrupt(format!("units of window {id}: {e}")))?;
+            let units = ids
+                .iter()
+                .map(|s| unit_of.get(s).copied())
+                .collect::<Option<Vec<usize>>>()
+                .filter(|u| !u.is_empty())
+                .ok_or_else(|| corrupt(format!("window {id} names a missing unit")))?;
+            Ok(Node {
+                window_id: id,
+                units,
+                beats: r.get::<i64, _>(2) as usize,
+                style: r.get(3),
+                duration_s: r.get(4),
+                features: blob_to_f64s(r.get::<&[u8], _>(5))
+                    .ok_or_else(|| corrupt(format!("features of window {id}")))?,
+            })
+        })
+        .collect()
+}
+
+/// Load a library (skeleton, clips, graph) for generation.
+pub async fn load_library(pool: &SqlitePool, name: &str) -> Result<Library, StoreError> {
+    let mut conn = pool.acquire().await?;
+    let row = sqlx::query("SELECT id, version, height_m, graph_format FROM libraries WHERE name = ?")
+        .bind(name)
+        .fetch_optional(&mut *conn)
+        .await?
+        .ok_or_else(|| StoreError::NoSuchLibrary(name.into()))?;
+    let (id, version): (i64, i64) = (row.get(0), row.get(1));
+    let height_m: Option<f64> = row.get(2);
+    if row.get::<i64, _>(3) != GRAPH_FORMAT {
+        return Err(corrupt(format!(
+            "library `{name}` is stored in an older graph layout; reopen the database to upgrade it"
+        )));
+    }
+    let clips = clips_of(&mut conn, id).await?;
+    if clips.is_empty() {
+        return Err(StoreError::EmptyLibrary(name.into()));
+    }
+    let (skeleton, unit_m) = skeleton_of(&mut conn, id).await?;
+    let clip_index: HashMap<i64, usize> =
+        clips.iter().enumerate().map(|(i, c)| (c.id, i)).collect();
+    let units = units_of(&mut conn, id, &clip_index).await?;
+    let unit_of: HashMap<i64, usize> = units
+        .iter()
+        .enumerate()
+        .map(|(i, u)| (u.segment_id, i))
+        .collect();
+    let unit_edges = unit_edges_of(&mut conn, id, &unit_of, units.len()).await?;
+    let nodes = windows_of(&mut conn, id, &unit_of).await?;
+    for n in &nodes {
+        for w in n.units.windows(2) {
+            if !unit_edges[w[0]].iter().any(|e| e.to == w[1]) {
+                return Err(corrupt(format!(
+                    "window {} joins units without an edge",
+                    n.window_id
+                )));
+            }
+        }
+    }
+    let edges = MotionGraph::derive_edges(units.len(), &unit_edges, &nodes);
+    let unit_fps: Vec<f64> = units.iter().map(|u| clips[u.clip].fps).collect();
     if edges.iter().any(Vec::is_empty) {
         return Err(corrupt("a graph node has no out-edge"));
     }
     drop(conn);
-    let music_names = crate::music::feature_names();
+    let music_names = crate::music::correlate_names();
     let motion_names = crate::motion::feature_names();
     let model = super::correlation::load_or_default(
         pool,
@@ -362,7 +403,13 @@ pub async fn load_library(pool: &SqlitePool, name: &str) -> Result<Library, Stor
         unit_m,
         height_m: height_m.unwrap_or(0.0),
         clips,
-        graph: MotionGraph { nodes, edges },
+        graph: MotionGraph {
+            unit_fps,
+            units,
+            unit_edges,
+            nodes,
+            edges,
+        },
     })
 }
 
@@ -377,7 +424,10 @@ pub struct ClipInfo {
     pub frame_count: i64,
     pub duration_s: f64,
     pub tempo_bpm: f64,
-    pub segments: i64,
+    /// 4-beat units of the clip (in the graph or not).
+    pub units: i64,
+    /// Frame ranges repaired at ingest (one-frame pose jumps).
+    pub repairs: serde_json::Value,
     pub content_hash: String,
     pub created_at: String,
 }
@@ -385,7 +435,8 @@ pub struct ClipInfo {
 pub async fn list_clips(pool: &SqlitePool, library: &str) -> Result<Vec<ClipInfo>, StoreError> {
     let rows = sqlx::query(
         "SELECT c.id, c.name, c.style, c.description, c.fps, c.frame_count, c.tempo_bpm, \
-                (SELECT COUNT(*) FROM segments s WHERE s.clip_id = c.id), c.content_hash, c.created_at \
+                (SELECT COUNT(*) FROM segments s WHERE s.clip_id = c.id), c.content_hash, c.created_at, \
+                c.repairs_json \
          FROM clips c JOIN libraries l ON l.id = c.library_id WHERE l.name = ? ORDER BY c.id",
     )
     .bind(library)
@@ -409,7 +460,9 @@ pub async fn list_clips(pool: &SqlitePool, library: &str) -> Result<Vec<ClipInfo
                     0.0
                 },
                 tempo_bpm: r.get(6),
-                segments: r.get(7),
+                units: r.get(7),
+                repairs: serde_json::from_str(r.get::<&str, _>(10))
+                    .unwrap_or(serde_json::Value::Null),
                 content_hash: r.get(8),
                 created_at: r.get(9),
             }
@@ -440,4 +493,14 @@ pub async fn delete_clip(
     rebuild_graph(&mut tx, lib, params).await?;
     tx.commit().await?;
     Ok(true)
+}
+
+/// Windows in the graph per style (`"mixed"` for windows across styles).
+pub fn nodes_per_style(graph: &MotionGraph) -> BTreeMap<String, usize> {
+    let mut out = BTreeMap::new();
+    for n in &graph.nodes {
+        *out.entry(n.style.clone().unwrap_or_else(|| "mixed".into()))
+            .or_insert(0) += 1;
+    }
+    out
 }

@@ -28,9 +28,14 @@ pub struct ClipSource {
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct LibraryTotals {
     pub clips: i64,
-    pub segments: i64,
+    /// 4-beat units (in the graph or not).
+    pub units: i64,
+    /// Unit edges.
     pub edges: i64,
+    /// Windows in the graph: the nodes matching uses.
     pub graph_nodes: i64,
+    /// Windows in the graph per style (`mixed`: windows across styles).
+    pub nodes_per_style: std::collections::BTreeMap<String, i64>,
     pub version: i64,
 }
 
@@ -40,9 +45,13 @@ pub struct IngestReport {
     pub added: Vec<String>,
     /// Clips whose content was already in the library.
     pub already_present: Vec<String>,
-    /// Added clips too short (or too much avoided) for a single 16-beat segment:
-    /// stored, but they add no node to the graph.
+    /// Added clips too short for a steady motion beat: stored, but without units.
     pub without_segments: Vec<String>,
+    /// Glitches repaired per added clip (inclusive frame ranges, `motion::glitch`).
+    pub repairs: std::collections::BTreeMap<String, Vec<motion::glitch::Repair>>,
+    /// Units left out per added clip for a jerk spike the repair could not smooth
+    /// (first beat of each).
+    pub jerky_units: std::collections::BTreeMap<String, Vec<usize>>,
     pub totals: LibraryTotals,
     /// Parse + retarget + analyse, store, graph rebuild (milliseconds).
     pub timings_ms: std::collections::BTreeMap<&'static str, f64>,
@@ -93,6 +102,7 @@ struct Prepared {
     clip: Clip,
     retarget_scale: f64,
     analysis: motion::MotionAnalysis,
+    repairs: Vec<motion::glitch::Repair>,
 }
 
 pub fn content_hash(bytes: &[u8]) -> String {
@@ -197,10 +207,18 @@ pub async fn ingest(
     }
     let mut added = Vec::new();
     let mut without_segments = Vec::new();
+    let mut repairs = std::collections::BTreeMap::new();
+    let mut jerky_units = std::collections::BTreeMap::new();
     for p in prepared {
         insert_clip(&mut tx, library_id, &p).await?;
-        if p.analysis.segments.is_empty() {
+        if p.analysis.units.is_empty() {
             without_segments.push(p.name.clone());
+        }
+        if !p.repairs.is_empty() {
+            repairs.insert(p.name.clone(), p.repairs.clone());
+        }
+        if !p.analysis.jerky_units.is_empty() {
+            jerky_units.insert(p.name.clone(), p.analysis.jerky_units.clone());
         }
         added.push(p.name);
     }
@@ -217,6 +235,8 @@ pub async fn ingest(
         added,
         already_present,
         without_segments,
+        repairs,
+        jerky_units,
         totals,
         timings_ms: timings,
     })
@@ -271,45 +291,19 @@ fn prepare(
                 });
             }
             let source_fps = clip.fps();
-            let (clip, retarget_scale) =
+            let (mut clip, retarget_scale) =
                 motion::retarget::retarget(&clip, &skeleton).map_err(|source| {
                     IngestError::Motion {
                         name: s.name.clone(),
                         source,
                     }
                 })?;
-            let opts = motion::AnalysisOptions {
-                trim_start: s.meta.trim_start,
-                avoid: s.meta.avoid.iter().map(|r| (r[0], r[1])).collect(),
-                // Segments every 2 beats: more nodes for the graph, at little cost.
-                hop_beats: 2,
-                ..motion::AnalysisOptions::default()
-            };
-            let analysis = match motion::analyze(&clip, &opts) {
-                Ok(a) => a,
-                // A valid clip too short for a steady beat: kept, but no node.
-                Err(MotionError::TooShort { what }) => {
-                    tracing::warn!(clip = %s.name, "no segments: {what}");
-                    motion::MotionAnalysis {
-                        frames: clip.frame_count(),
-                        fps: clip.fps(),
-                        duration_s: clip.duration_s(),
-                        joints: clip.skeleton.joints.len(),
-                        height_m,
-                        unit_m,
-                        tempo_bpm: 0.0,
-                        motion_beats_s: Vec::new(),
-                        beat_frames: Vec::new(),
-                        segments: Vec::new(),
-                    }
-                }
-                Err(source) => {
-                    return Err(IngestError::Motion {
-                        name: s.name.clone(),
-                        source,
-                    })
-                }
-            };
+            let known: Vec<(usize, usize)> = s.meta.avoid.iter().map(|r| (r[0], r[1])).collect();
+            let (analysis, repairs) = analyse_clip(&mut clip, s.meta.trim_start, &known, unit_m, height_m)
+                .map_err(|source| IngestError::Motion {
+                    name: s.name.clone(),
+                    source,
+                })?;
             Ok(Prepared {
                 name: s.name,
                 hash,
@@ -318,6 +312,7 @@ fn prepare(
                 clip,
                 retarget_scale,
                 analysis,
+                repairs,
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -338,7 +333,8 @@ async fn insert_clip(
     let clip_id: i64 = sqlx::query_scalar(
         "INSERT INTO clips (library_id, name, content_hash, style, description, source_fps, fps, \
          frame_count, channel_count, trim_start, avoid_json, retarget_scale, height_m, tempo_bpm, \
-         beats_json, frames) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+         beats_json, frames, accents_json, repairs_json) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
     )
     .bind(library_id)
     .bind(&p.name)
@@ -356,23 +352,132 @@ async fn insert_clip(
     .bind(a.tempo_bpm)
     .bind(serde_json::to_string(&a.beat_frames).expect("beats serialise"))
     .bind(f64s_to_f32_blob(&p.clip.values))
+    .bind(serde_json::to_string(&a.accents).expect("accents serialise"))
+    .bind(serde_json::to_string(&p.repairs).expect("repairs serialise"))
     .fetch_one(&mut **tx)
     .await?;
-    for (ordinal, s) in a.segments.iter().enumerate() {
-        sqlx::query(
+    insert_units(tx, library_id, clip_id, &a.units).await
+}
+
+/// One `segments` row per 4-beat unit of a clip.
+async fn insert_units(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    library_id: i64,
+    clip_id: i64,
+    units: &[motion::MotionUnit],
+) -> Result<(), IngestError> {
+    for chunk in units.chunks(100) {
+        let mut sql = String::from(
             "INSERT INTO segments (library_id, clip_id, ordinal, start_frame, end_frame, first_beat, \
-             beat_frames_json, features) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-        )
-        .bind(library_id)
-        .bind(clip_id)
-        .bind(ordinal as i64)
-        .bind(s.start_frame as i64)
-        .bind(s.end_frame as i64)
-        .bind(s.first_beat as i64)
-        .bind(serde_json::to_string(&s.beat_frames).expect("beats serialise"))
-        .bind(super::blob::f64s_to_blob(&s.features))
-        .execute(&mut **tx)
-        .await?;
+             beat_frames_json, features) VALUES ",
+        );
+        sql.push_str(&vec!["(?, ?, ?, ?, ?, ?, ?, ?)"; chunk.len()].join(", "));
+        let mut q = sqlx::query(&sql);
+        for u in chunk {
+            q = q
+                .bind(library_id)
+                .bind(clip_id)
+                .bind(u.first_beat as i64)
+                .bind(u.start_frame as i64)
+                .bind(u.end_frame as i64)
+                .bind(u.first_beat as i64)
+                .bind(serde_json::to_string(&u.beat_frames).expect("beats serialise"))
+                .bind(Vec::<u8>::new());
+        }
+        q.execute(&mut **tx).await?;
     }
+    Ok(())
+}
+
+/// Repair and analyse one retargeted clip. A valid clip too short for a steady beat is
+/// kept without units.
+pub(crate) fn analyse_clip(
+    clip: &mut Clip,
+    trim_start: usize,
+    known: &[(usize, usize)],
+    unit_m: f64,
+    height_m: f64,
+) -> Result<(motion::MotionAnalysis, Vec<motion::glitch::Repair>), MotionError> {
+    let opts = motion::AnalysisOptions {
+        trim_start,
+        ..motion::AnalysisOptions::default()
+    };
+    match motion::repair_and_analyze(clip, &opts, known) {
+        Ok(done) => Ok(done),
+        Err(MotionError::TooShort { what }) => {
+            tracing::warn!("no units: {what}");
+            Ok((
+                motion::MotionAnalysis::without_units(clip, unit_m, height_m),
+                Vec::new(),
+            ))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Re-analyse every clip of a library from its stored frames and rebuild its graph, in
+/// one transaction: how a library stored in an older graph layout is brought up to date.
+pub async fn reanalyse_library(
+    pool: &SqlitePool,
+    library_id: i64,
+    params: &GraphParams,
+) -> Result<(), IngestError> {
+    let mut tx = pool.begin().await?;
+    let (skeleton, unit_m) = super::graph::skeleton_of(&mut tx, library_id).await?;
+    let height_m: f64 = sqlx::query_scalar("SELECT COALESCE(height_m, 0) FROM libraries WHERE id = ?")
+        .bind(library_id)
+        .fetch_one(&mut *tx)
+        .await?;
+    let clips = super::graph::clips_of(&mut tx, library_id).await?;
+    let meta: Vec<(i64, String)> =
+        sqlx::query("SELECT trim_start, avoid_json FROM clips WHERE library_id = ? ORDER BY id")
+            .bind(library_id)
+            .fetch_all(&mut *tx)
+            .await?
+            .into_iter()
+            .map(|r| (r.get(0), r.get(1)))
+            .collect();
+    let redone = super::graph::blocking(|| {
+        clips
+            .par_iter()
+            .zip(&meta)
+            .map(|(c, (trim, avoid))| {
+                let known: Vec<[usize; 2]> = serde_json::from_str(avoid).unwrap_or_default();
+                let known: Vec<(usize, usize)> = known.iter().map(|r| (r[0], r[1])).collect();
+                let mut clip = Clip {
+                    skeleton: skeleton.clone(),
+                    frame_time: 1.0 / c.fps,
+                    values: c.values.clone(),
+                };
+                analyse_clip(&mut clip, *trim as usize, &known, unit_m, height_m)
+                    .map(|(a, r)| (clip, a, r))
+                    .map_err(|source| IngestError::Motion {
+                        name: c.name.clone(),
+                        source,
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()
+    })?;
+    sqlx::query("DELETE FROM segments WHERE library_id = ?")
+        .bind(library_id)
+        .execute(&mut *tx)
+        .await?;
+    for (c, (clip, a, repairs)) in clips.iter().zip(&redone) {
+        sqlx::query(
+            "UPDATE clips SET frames = ?, beats_json = ?, tempo_bpm = ?, accents_json = ?, \
+             repairs_json = ? WHERE id = ?",
+        )
+        .bind(f64s_to_f32_blob(&clip.values))
+        .bind(serde_json::to_string(&a.beat_frames).expect("beats serialise"))
+        .bind(a.tempo_bpm)
+        .bind(serde_json::to_string(&a.accents).expect("accents serialise"))
+        .bind(serde_json::to_string(repairs).expect("repairs serialise"))
+        .bind(c.id)
+        .execute(&mut *tx)
+        .await?;
+        insert_units(&mut tx, library_id, c.id, &a.units).await?;
+    }
+    rebuild_graph(&mut tx, library_id, params).await?;
+    tx.commit().await?;
     Ok(())
 }

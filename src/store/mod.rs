@@ -13,27 +13,7 @@ pub use ingest::{ingest, ClipSource, IngestError, IngestReport, LibraryTotals};
 use crate::graph::MotionGraph;
 use crate::motion::Skeleton;
 
-/// A clip as stored: retargeted onto the library skeleton.
-#[derive(Debug, Clone)]
-pub struct StoredClip {
-    pub id: i64,
-    pub name: String,
-    pub style: Option<String>,
-    pub fps: f64,
-    pub frame_count: usize,
-    pub channel_count: usize,
-    /// `frame_count * channel_count` channel values (file units, degrees), frame-major.
-    pub values: Vec<f64>,
-    /// Motion beats, in frames.
-    pub beat_frames: Vec<f64>,
-    pub tempo_bpm: f64,
-}
-
-impl StoredClip {
-    pub fn frame(&self, i: usize) -> &[f64] {
-        &self.values[i * self.channel_count..(i + 1) * self.channel_count]
-    }
-}
+pub use crate::motion::StoredClip;
 
 /// A whole library as loaded for generation: read-only, shared by the workers.
 #[derive(Debug, Clone)]
@@ -49,6 +29,26 @@ pub struct Library {
     pub graph: MotionGraph,
     /// Music-to-motion correlations for step 2 of matching, resolved to feature indices.
     pub model: crate::matching::CorrelationModel,
+}
+
+impl Library {
+    /// What synthesis reads of the library.
+    pub fn source(&self) -> crate::synthesis::Source<'_> {
+        // Contacts are physical: real metres (the body's real height), not the
+        // height-normalised unit the features use.
+        let real = self.unit_m * self.height_m / crate::motion::units::STANDARD_HEIGHT_M;
+        crate::synthesis::Source {
+            skeleton: &self.skeleton,
+            clips: &self.clips,
+            graph: &self.graph,
+            unit_m: self.unit_m,
+            real_unit_m: if real.is_finite() && real > 0.0 {
+                real
+            } else {
+                self.unit_m
+            },
+        }
+    }
 }
 
 use std::str::FromStr;
@@ -112,9 +112,27 @@ pub async fn open(url: &str) -> Result<SqlitePool, StoreError> {
     Ok(pool)
 }
 
+/// Bring every library stored in an older graph layout up to date (re-analysing its clips
+/// from their stored frames). Returns the names of the libraries upgraded.
+pub async fn upgrade_graphs(pool: &SqlitePool) -> Result<Vec<String>, IngestError> {
+    let old: Vec<(i64, String)> = sqlx::query_as(
+        "SELECT id, name FROM libraries WHERE graph_format < ? AND skeleton_json IS NOT NULL",
+    )
+    .bind(graph::GRAPH_FORMAT)
+    .fetch_all(pool)
+    .await
+    .map_err(StoreError::from)?;
+    for (id, name) in &old {
+        tracing::info!(library = %name, "upgrading the stored motion graph");
+        ingest::reanalyse_library(pool, *id, &crate::graph::GraphParams::default()).await?;
+    }
+    Ok(old.into_iter().map(|(_, n)| n).collect())
+}
+
 /// Ingest the bundled library into `name` when that library has no clips yet.
 /// Returns whether it ingested anything.
 pub async fn ensure_bundled_library(pool: &SqlitePool, name: &str) -> Result<bool, IngestError> {
+    upgrade_graphs(pool).await?;
     if let Some(id) = graph::library_id(pool, name).await? {
         let clips: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM clips WHERE library_id = ?")
             .bind(id)

@@ -1,21 +1,30 @@
-//! Putting the chosen segments end to end on the music's time line.
+//! Putting the chosen windows end to end on the music's time line (docs/synthesis.md).
+//!
+//! A path of windows is a sequence of units. Units that the clip plays on without a cut
+//! form a *run*; each run gets one smooth warp whose knots pin its accents to the music's
+//! beats (`align`), is placed on the floor where the previous run ended, and is blended
+//! into the next over one beat that starts (or ends) on the seam's beat.
 
 use serde::Serialize;
 
-use super::footlock::{lock_feet, FootLockOptions};
+use super::align::{align, BeatGrid};
+use crate::motion::footlock::{lock_feet_near, FootLockOptions};
 use super::pose::{blend_weight, Pose};
-use super::timewarp::Warp;
-use crate::graph::FloorAlignment;
+use super::timewarp::{Knot, SpeedLimits, Warp};
+use crate::graph::{FloorAlignment, MotionGraph};
 use crate::motion::fk::FkPlan;
-use crate::store::Library;
+use crate::motion::{Skeleton, StoredClip};
 
-/// One segment of the dance as matching chose it.
+/// One window of the dance as matching chose it, on one music segment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DanceSegment {
-    /// Node of the motion graph.
+    /// Node (window) of the motion graph.
     pub node: usize,
-    /// Music times of the segment's beat boundaries (its beats, then where the next segment starts).
+    /// Music times of the segment's beat boundaries: its 16 beats and where the next
+    /// segment starts (past the song's end, the beat period goes on).
     pub beats_s: Vec<f64>,
+    /// Strength of each of those beats in `[0, 1]`.
+    pub strengths: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -23,11 +32,30 @@ pub struct Placement {
     pub music_start_s: f64,
     pub music_end_s: f64,
     pub node: usize,
+    /// The clip the window starts in, and every clip it uses.
     pub clip: String,
+    pub clips: Vec<String>,
+    pub style: Option<String>,
     pub clip_start_s: f64,
     pub clip_end_s: f64,
     /// Mean playback speed (clip seconds per music second).
     pub speed: f64,
+    /// Accents pinned to one of the segment's beats.
+    pub accents_on_beats: usize,
+}
+
+/// Playback measures of a synthesised dance.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct WarpReport {
+    pub min_speed: f64,
+    pub max_speed: f64,
+    /// Largest change of playback speed between consecutive output frames, within a run.
+    pub max_speed_step: f64,
+    /// Runs of the dance (stretches played without a cut) and their seams' blends.
+    pub runs: usize,
+    /// Accents pinned to beats, over all accents the runs cover.
+    pub pinned_accents: usize,
+    pub accents: usize,
 }
 
 /// The synthesised dance: channel values per frame on the library skeleton.
@@ -37,8 +65,10 @@ pub struct Dance {
     pub channel_count: usize,
     /// `frames * channel_count` values, frame-major.
     pub values: Vec<f64>,
+    /// Music times where one run hands over to the next.
     pub seams_s: Vec<f64>,
     pub placements: Vec<Placement>,
+    pub warp: WarpReport,
 }
 
 impl Dance {
@@ -49,8 +79,9 @@ impl Dance {
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct SynthesisOptions {
-    /// Length of the blend window at a transition, seconds (Kovar et al.: about 1/3 s).
+    /// Longest blend at a transition, seconds; 0 cuts without blending.
     pub blend_s: f64,
+    pub limits: SpeedLimits,
     /// Pin planted feet after synthesis (`None`: leave the feet as blended).
     pub foot_lock: Option<FootLockOptions>,
 }
@@ -58,7 +89,8 @@ pub struct SynthesisOptions {
 impl Default for SynthesisOptions {
     fn default() -> Self {
         Self {
-            blend_s: 1.0 / 3.0,
+            blend_s: 0.6,
+            limits: SpeedLimits::default(),
             foot_lock: Some(FootLockOptions::default()),
         }
     }
@@ -70,13 +102,200 @@ pub enum SynthesisError {
     Empty,
     #[error("the path goes from node {0} to node {1}, which the graph does not join")]
     NoEdge(usize, usize),
+    #[error("segment {0} has {1} beat boundaries, expected 17")]
+    BadBeats(usize, usize),
     #[error("output frame rate must be between 1 and 240 fps, got {0}")]
     BadFps(f64),
 }
 
+/// What synthesis reads of a library.
+#[derive(Debug, Clone, Copy)]
+pub struct Source<'a> {
+    pub skeleton: &'a Skeleton,
+    pub clips: &'a [StoredClip],
+    pub graph: &'a MotionGraph,
+    /// Metres per skeleton unit (features and floor alignments).
+    pub unit_m: f64,
+    /// Real metres per skeleton unit (foot contacts), when known.
+    pub real_unit_m: f64,
+}
+
+/// A unit on the time line.
+struct Slot {
+    unit: usize,
+    seg: usize,
+    beats: Vec<f64>,
+    strengths: Vec<f64>,
+}
+
+/// A stretch of one clip played without a cut.
+struct Run {
+    clip: usize,
+    slots: std::ops::Range<usize>,
+    warp: Warp,
+    place: FloorAlignment,
+    start_s: f64,
+    knots: Vec<Knot>,
+    accents: usize,
+}
+
+/// Blend window of a seam: `[from, to]` in music time.
+#[derive(Debug, Clone, Copy)]
+struct Blend {
+    from: f64,
+    to: f64,
+}
+
+fn slots_of(src: &Source<'_>, segments: &[DanceSegment]) -> Result<Vec<Slot>, SynthesisError> {
+    let mut slots = Vec::new();
+    for (s, seg) in segments.iter().enumerate() {
+        if seg.beats_s.len() != 17 {
+            return Err(SynthesisError::BadBeats(s, seg.beats_s.len()));
+        }
+        let node = &src.graph.nodes[seg.node];
+        let per = 16 / node.units.len().max(1);
+        for (k, &u) in node.units.iter().enumerate() {
+            let range = k * per..=(k + 1) * per;
+            slots.push(Slot {
+                unit: u,
+                seg: s,
+                beats: seg.beats_s[range.clone()].to_vec(),
+                strengths: range
+                    .map(|i| seg.strengths.get(i).copied().unwrap_or(1.0))
+                    .collect(),
+            });
+        }
+    }
+    Ok(slots)
+}
+
+/// How slot `k` joins slot `k − 1`: the unit edge (natural or a transition).
+fn join(
+    src: &Source<'_>,
+    segments: &[DanceSegment],
+    slots: &[Slot],
+    k: usize,
+) -> Result<crate::graph::Edge, SynthesisError> {
+    let (a, b) = (slots[k - 1].unit, slots[k].unit);
+    src.graph.unit_edge(a, b).copied().ok_or_else(|| {
+        SynthesisError::NoEdge(segments[slots[k - 1].seg].node, segments[slots[k].seg].node)
+    })
+}
+
+fn build_runs(
+    src: &Source<'_>,
+    segments: &[DanceSegment],
+    slots: &[Slot],
+    opts: &SynthesisOptions,
+) -> Result<Vec<Run>, SynthesisError> {
+    let plan = FkPlan::new(src.skeleton);
+    let mut bounds = vec![0];
+    let mut joins = Vec::new();
+    for k in 1..slots.len() {
+        let e = join(src, segments, slots, k)?;
+        if !e.natural {
+            bounds.push(k);
+            joins.push(e.alignment());
+        }
+    }
+    bounds.push(slots.len());
+    let mut runs: Vec<Run> = Vec::with_capacity(bounds.len() - 1);
+    for (r, w) in bounds.windows(2).enumerate() {
+        let slots_r = &slots[w[0]..w[1]];
+        let first = &src.graph.units[slots_r[0].unit];
+        let last = &src.graph.units[slots_r[slots_r.len() - 1].unit];
+        let clip = &src.clips[first.clip];
+        let (c0, c1) = (first.span().0, last.span().1);
+        let mut beats = Vec::new();
+        let mut strengths = Vec::new();
+        for s in slots_r {
+            let skip = usize::from(!beats.is_empty());
+            beats.extend_from_slice(&s.beats[skip..]);
+            strengths.extend_from_slice(&s.strengths[skip..]);
+        }
+        let knots = align(
+            BeatGrid {
+                times: &beats,
+                strengths: &strengths,
+            },
+            c0,
+            c1,
+            &clip.accents,
+            clip.fps,
+            opts.limits,
+        );
+        let accents = clip
+            .accents
+            .iter()
+            .filter(|a| a.frame > c0 && a.frame < c1)
+            .count();
+        let warp = Warp::new(&knots, clip.fps, opts.limits);
+        let place = if r == 0 {
+            // The dance starts at the floor origin.
+            let start = Pose::sample(&plan, clip, warp.frame_at(0.0)).translations[0];
+            FloorAlignment {
+                theta: 0.0,
+                dx: -start.x * src.unit_m,
+                dz: -start.z * src.unit_m,
+            }
+        } else {
+            runs[r - 1].place.compose(&joins[r - 1])
+        };
+        runs.push(Run {
+            clip: first.clip,
+            slots: w[0]..w[1],
+            warp,
+            place,
+            start_s: beats[0],
+            knots,
+            accents,
+        });
+    }
+    Ok(runs)
+}
+
+/// The blend window of the seam into run `r` (r ≥ 1): one beat long (at most `blend_s`),
+/// starting on the seam's beat when the previous clip has motion left to give, else
+/// ending on it when the next clip has motion before its start, so that both ends of the
+/// blend sit on beats and the blend's fastest mixing falls between them.
+fn blend_window(src: &Source<'_>, runs: &[Run], slots: &[Slot], r: usize, blend_s: f64) -> Blend {
+    let s = runs[r].start_s;
+    if blend_s <= 0.0 {
+        return Blend { from: s, to: s };
+    }
+    let next = &slots[runs[r].slots.start].beats;
+    let prev = &slots[runs[r - 1].slots.end - 1].beats;
+    let beat_after = (next[1] - next[0]).clamp(0.15, blend_s);
+    let beat_before = (prev[prev.len() - 1] - prev[prev.len() - 2]).clamp(0.15, blend_s);
+    let (a, b) = (&runs[r - 1], &runs[r]);
+    let (ca, cb) = (&src.clips[a.clip], &src.clips[b.clip]);
+    let left_after = (ca.frame_count as f64 - 1.0) - a.warp.frame_at(s + beat_after);
+    let left_before = b.warp.frame_at(s - beat_before);
+    if left_after >= 0.0 {
+        Blend {
+            from: s,
+            to: s + beat_after,
+        }
+    } else if left_before >= 0.0 {
+        Blend {
+            from: s - beat_before,
+            to: s,
+        }
+    } else {
+        // Neither clip has a full beat to spare: what both have, centred on the seam.
+        let spare_a = ((ca.frame_count as f64 - 1.0) - a.warp.frame_at(s)) / ca.fps;
+        let spare_b = b.warp.frame_at(s) / cb.fps;
+        let h = spare_a.min(spare_b).clamp(0.0, 0.5 * blend_s);
+        Blend {
+            from: s - h,
+            to: s + h,
+        }
+    }
+}
+
 /// Lay `segments` on the time line `[0, duration_s]` at `fps`.
 pub fn synthesize(
-    library: &Library,
+    src: &Source<'_>,
     segments: &[DanceSegment],
     duration_s: f64,
     fps: f64,
@@ -88,124 +307,150 @@ pub fn synthesize(
     if !(1.0..=240.0).contains(&fps) {
         return Err(SynthesisError::BadFps(fps));
     }
-    let graph = &library.graph;
-    let plan = FkPlan::new(&library.skeleton);
-    let warps: Vec<Warp> = segments
-        .iter()
-        .map(|s| Warp {
-            beats_s: s.beats_s.clone(),
-            beat_frames: graph.nodes[s.node].beat_frames.clone(),
+    let plan = FkPlan::new(src.skeleton);
+    let slots = slots_of(src, segments)?;
+    let runs = build_runs(src, segments, &slots, opts)?;
+    let blends: Vec<Blend> = (0..runs.len())
+        .map(|r| {
+            if r == 0 {
+                Blend {
+                    from: f64::NEG_INFINITY,
+                    to: f64::NEG_INFINITY,
+                }
+            } else {
+                blend_window(src, &runs, &slots, r, opts.blend_s)
+            }
         })
         .collect();
-    let clip_of = |k: usize| &library.clips[graph.nodes[segments[k].node].clip];
-
-    // Where each segment stands on the floor, and whether it continues its clip.
-    let mut placed = Vec::with_capacity(segments.len());
-    let mut natural = vec![true; segments.len()];
-    let start = Pose::sample(&plan, clip_of(0), warps[0].frame_at(0.0)).translations[0];
-    placed.push(FloorAlignment {
-        theta: 0.0,
-        dx: -start.x * library.unit_m,
-        dz: -start.z * library.unit_m,
-    });
-    for k in 1..segments.len() {
-        let (a, b) = (segments[k - 1].node, segments[k].node);
-        let edge = graph.edges[a]
-            .iter()
-            .find(|e| e.to == b)
-            .ok_or(SynthesisError::NoEdge(a, b))?;
-        natural[k] = edge.natural;
-        let t = FloorAlignment {
-            theta: edge.theta,
-            dx: edge.dx,
-            dz: edge.dz,
-        };
-        placed.push(placed[k - 1].compose(&t));
-    }
-    let seams: Vec<f64> = segments.iter().skip(1).map(|s| s.beats_s[0]).collect();
-
-    let frames = (duration_s * fps).floor() as usize + 1;
-    let channel_count = library.skeleton.channel_count();
-    let mut values = Vec::with_capacity(frames * channel_count);
-    let pose_of = |k: usize, t: f64| {
-        let mut p = Pose::sample(&plan, clip_of(k), warps[k].frame_at(t));
-        p.place(&placed[k], library.unit_m);
+    let seams: Vec<f64> = runs.iter().skip(1).map(|r| r.start_s).collect();
+    let pose_of = |r: usize, t: f64| {
+        let run = &runs[r];
+        let mut p = Pose::sample(&plan, &src.clips[run.clip], run.warp.frame_at(t));
+        p.place(&run.place, src.unit_m);
         p
     };
+
+    let frames = (duration_s * fps).floor() as usize + 1;
+    let channel_count = src.skeleton.channel_count();
+    let mut values = Vec::with_capacity(frames * channel_count);
+    let mut report = WarpReport {
+        min_speed: f64::INFINITY,
+        runs: runs.len(),
+        pinned_accents: runs
+            .iter()
+            .map(|r| r.knots.iter().filter(|k| k.accent).count())
+            .sum(),
+        accents: runs.iter().map(|r| r.accents).sum(),
+        ..WarpReport::default()
+    };
+    let mut prev: Option<(usize, f64)> = None;
     for i in 0..frames {
         let t = i as f64 / fps;
-        let k = seams.partition_point(|&s| s <= t);
-        let mut pose = pose_of(k, t);
-        // Blend across the nearest transition seam, if t is inside its window.
-        for seam in [k, k + 1] {
-            if seam == 0 || seam >= segments.len() || natural[seam] {
+        let r = seams.partition_point(|&s| s <= t);
+        let mut pose = pose_of(r, t);
+        // Inside the blend into run r (it may start on the seam) or into run r + 1 (it may
+        // end on that seam).
+        for (into, b) in [(r, blends[r]), (r + 1, blends.get(r + 1).copied().unwrap_or(blends[0]))] {
+            if into == 0 || into >= runs.len() || !(t > b.from && t < b.to) {
                 continue;
             }
-            let s = seams[seam - 1];
-            let half = half_window(opts.blend_s, &segments[seam - 1], &segments[seam]);
-            if (t - s).abs() < half {
-                let before = pose_of(seam - 1, t);
-                let after = if seam == k {
-                    pose.clone()
-                } else {
-                    pose_of(seam, t)
-                };
-                let u = (t - (s - half)) / (2.0 * half);
-                pose = before.blend(&after, blend_weight(u));
+            let (before, after) = if into == r {
+                (pose_of(r - 1, t), pose)
+            } else {
+                (pose, pose_of(r + 1, t))
+            };
+            let u = (t - b.from) / (b.to - b.from);
+            pose = before.blend(&after, blend_weight(u));
+        }
+        pose.to_channels(src.skeleton, &mut values);
+        let speed = runs[r].warp.rate_at(t) / src.clips[runs[r].clip].fps;
+        report.min_speed = report.min_speed.min(speed);
+        report.max_speed = report.max_speed.max(speed);
+        if let Some((pr, ps)) = prev {
+            if pr == r {
+                report.max_speed_step = report.max_speed_step.max((speed - ps).abs());
             }
         }
-        pose.to_channels(&library.skeleton, &mut values);
+        prev = Some((r, speed));
     }
     if let Some(fl) = &opts.foot_lock {
-        // Contacts are physical: real metres (the body's real height), not the
-        // height-normalised unit the features use.
-        let real = library.unit_m * library.height_m / crate::motion::units::STANDARD_HEIGHT_M;
-        let unit = if real.is_finite() && real > 0.0 {
-            real
-        } else {
-            library.unit_m
-        };
-        lock_feet(&library.skeleton, unit, fps, &mut values, fl);
+        // The clips' own feet were cleaned at ingest and a time warp keeps a planted foot
+        // planted: only the blends put two differently placed feet together.
+        let near: Vec<(usize, usize)> = blends
+            .iter()
+            .skip(1)
+            .filter(|b| b.to > b.from)
+            .map(|b| {
+                let a = ((b.from * fps).floor().max(0.0)) as usize;
+                (a, ((b.to * fps).ceil().max(0.0)) as usize)
+            })
+            .collect();
+        lock_feet_near(src.skeleton, src.real_unit_m, fps, &mut values, fl, Some(&near));
     }
-
-    let placements = segments
-        .iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let clip = clip_of(k);
-            let music_start_s = if k == 0 { 0.0 } else { s.beats_s[0] };
-            let music_end_s = seams.get(k).copied().unwrap_or(duration_s);
-            let speeds = warps[k].speeds(clip.fps);
-            Placement {
-                music_start_s,
-                music_end_s,
-                node: s.node,
-                clip: clip.name.clone(),
-                clip_start_s: warps[k].frame_at(music_start_s).max(0.0) / clip.fps,
-                clip_end_s: warps[k].frame_at(music_end_s).max(0.0) / clip.fps,
-                speed: if speeds.is_empty() {
-                    1.0
-                } else {
-                    speeds.iter().sum::<f64>() / speeds.len() as f64
-                },
-            }
-        })
-        .collect();
+    let placements = placements(src, segments, &slots, &runs, duration_s);
     Ok(Dance {
         fps,
         channel_count,
         values,
         seams_s: seams,
         placements,
+        warp: report,
     })
 }
 
-/// Half the blend window, never more than half of either neighbouring segment.
-fn half_window(blend_s: f64, a: &DanceSegment, b: &DanceSegment) -> f64 {
-    let span =
-        |s: &DanceSegment| s.beats_s.last().unwrap_or(&0.0) - s.beats_s.first().unwrap_or(&0.0);
-    (blend_s * 0.5)
-        .min(span(a) * 0.5)
-        .min(span(b) * 0.5)
-        .max(1e-6)
+fn placements(
+    src: &Source<'_>,
+    segments: &[DanceSegment],
+    slots: &[Slot],
+    runs: &[Run],
+    duration_s: f64,
+) -> Vec<Placement> {
+    let run_of = |k: usize| runs.partition_point(|r| r.slots.end <= k);
+    segments
+        .iter()
+        .enumerate()
+        .map(|(s, seg)| {
+            let node = &src.graph.nodes[seg.node];
+            let ks: Vec<usize> = (0..slots.len()).filter(|&k| slots[k].seg == s).collect();
+            let (k0, k1) = (ks[0], ks[ks.len() - 1]);
+            let music_start_s = if s == 0 { 0.0 } else { seg.beats_s[0] };
+            let music_end_s = seg.beats_s[16].min(duration_s);
+            let (r0, r1) = (run_of(k0), run_of(k1));
+            let (c0, c1) = (&src.clips[runs[r0].clip], &src.clips[runs[r1].clip]);
+            let f0 = runs[r0].warp.frame_at(seg.beats_s[0]);
+            let f1 = runs[r1].warp.frame_at(seg.beats_s[16]);
+            let mut clips: Vec<String> = Vec::new();
+            for &k in &ks {
+                let name = &src.clips[src.graph.units[slots[k].unit].clip].name;
+                if clips.last() != Some(name) {
+                    clips.push(name.clone());
+                }
+            }
+            let played: f64 = ks
+                .iter()
+                .map(|&k| {
+                    let u = &src.graph.units[slots[k].unit];
+                    let (a, b) = u.span();
+                    (b - a) / src.clips[u.clip].fps
+                })
+                .sum();
+            let (t0, t1) = (seg.beats_s[0], seg.beats_s[16]);
+            let pinned = (r0..=r1)
+                .flat_map(|r| runs[r].knots.iter())
+                .filter(|k| k.accent && k.t >= t0 && k.t < t1)
+                .count();
+            Placement {
+                music_start_s,
+                music_end_s,
+                node: seg.node,
+                clip: c0.name.clone(),
+                clips,
+                style: node.style.clone().or_else(|| c0.style.clone()),
+                clip_start_s: f0.max(0.0) / c0.fps,
+                clip_end_s: f1.max(0.0) / c1.fps,
+                speed: played / (seg.beats_s[16] - seg.beats_s[0]).max(1e-9),
+                accents_on_beats: pinned,
+            }
+        })
+        .collect()
 }

@@ -1,13 +1,18 @@
-//! Synthesis: time-warp each chosen segment onto the music's beats, align and
-//! blend the transitions, write BVH or JSON on the library's skeleton.
+//! Synthesis: time-warp each chosen window so its accents land on the music's beats,
+//! place and blend the transitions, pin the feet, write BVH or JSON on the library's
+//! skeleton.
 
+pub mod align;
 pub mod bvh_out;
 pub mod compose;
-pub mod footlock;
 pub mod json_out;
 pub mod pose;
 pub mod timewarp;
 
 pub use bvh_out::write_bvh;
-pub use compose::{synthesize, Dance, DanceSegment, Placement, SynthesisError, SynthesisOptions};
-pub use footlock::{lock_feet, two_bone_ik, FootLockOptions, FootLockReport};
+pub use compose::{
+    synthesize, Dance, DanceSegment, Placement, Source, SynthesisError, SynthesisOptions,
+    WarpReport,
+};
+pub use timewarp::{Knot, SpeedLimits, Warp};
+pub use crate::motion::footlock::{lock_feet, two_bone_ik, FootLockOptions, FootLockReport};

@@ -4,7 +4,7 @@ use glam::{DQuat, DVec3};
 
 use crate::graph::FloorAlignment;
 use crate::motion::fk::FkPlan;
-use crate::motion::rotation::{euler_for_channels, position_axis, rotation_axis};
+use crate::motion::rotation::write_local;
 use crate::motion::Skeleton;
 use crate::store::StoredClip;
 
@@ -75,45 +75,20 @@ impl Pose {
         }
     }
 
-    /// Channel values in the skeleton's channel layout.
+    /// Channel values in the skeleton's channel layout, appended to `out`.
     pub fn to_channels(&self, skeleton: &Skeleton, out: &mut Vec<f64>) {
         for (j, joint) in skeleton.joints.iter().enumerate() {
-            let euler = euler_for_channels(self.rotations[j], &joint.channels);
-            let mut k = 0;
-            for &c in &joint.channels {
-                if let Some(axis) = position_axis(c) {
-                    out.push(self.translations[j][axis]);
-                } else if rotation_axis(c).is_some() {
-                    out.push(euler[k]);
-                    k += 1;
-                }
-            }
+            let at = out.len();
+            out.resize(at + joint.channels.len(), 0.0);
+            write_local(
+                &joint.channels,
+                self.translations[j],
+                self.rotations[j],
+                &mut out[at..],
+            );
         }
     }
 }
 
-/// Kovar et al.'s smooth blend weight, 1 at `u = 0` down to 0 at `u = 1`.
-pub fn blend_weight(u: f64) -> f64 {
-    let u = u.clamp(0.0, 1.0);
-    2.0 * u * u * u - 3.0 * u * u + 1.0
-}
+pub use crate::motion::ease::blend_weight;
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn blend_weight_is_smooth_and_monotone() {
-        assert_eq!(blend_weight(0.0), 1.0);
-        assert_eq!(blend_weight(1.0), 0.0);
-        assert!((blend_weight(0.5) - 0.5).abs() < 1e-12);
-        let mut prev = 1.0;
-        for i in 1..=100 {
-            let w = blend_weight(i as f64 / 100.0);
-            assert!(w <= prev);
-            prev = w;
-        }
-        // Zero slope at both ends: no velocity jump where the blend starts or stops.
-        assert!((blend_weight(1e-4) - 1.0).abs() < 1e-7 && blend_weight(1.0 - 1e-4) < 1e-7);
-    }
-}

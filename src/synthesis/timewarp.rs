@@ -1,51 +1,188 @@
-//! Piecewise-linear time warps: music time → clip frame, so that the motion's
-//! beats land on the music's beats.
+//! Smooth time warps: music time → clip frame through knots that pin motion accents to
+//! music beats (docs/synthesis.md).
+//!
+//! The warp is a monotone cubic Hermite spline (Fritsch & Carlson 1980; tangents by the
+//! weighted harmonic mean of Fritsch & Butland 1984, as in PCHIP), so the playback speed
+//! `F'(t)` is continuous. At a knot that pins an accent the tangent is lowered by
+//! [`EASE`]: the body slows into the beat and speeds away from it, within the playback
+//! limits, which deepens the accent where the music has its beat.
 
-/// One segment of the dance: the music beat times it spans and the clip
-/// frames of the motion beats that must land on them.
+/// Knot tangents at accents are this fraction of the Fritsch–Carlson tangent.
+pub const EASE: f64 = 0.7;
+
+/// Playback speed limits, as clip seconds per music second.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedLimits {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Default for SpeedLimits {
+    fn default() -> Self {
+        SpeedLimits {
+            min: 0.67,
+            max: 1.5,
+        }
+    }
+}
+
+/// A knot: clip `frame` shows at music time `t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Knot {
+    pub t: f64,
+    pub frame: f64,
+    /// The knot pins an accent to a beat (its tangent is eased).
+    pub accent: bool,
+}
+
+/// A monotone C¹ warp through knots.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Warp {
-    /// Music times of the segment's beat boundaries, increasing; `beats_s[0]` is
-    /// where the segment starts on the beat grid.
-    pub beats_s: Vec<f64>,
-    /// Clip frames of the motion beats, as many as `beats_s` (or more: the rest is unused).
-    pub beat_frames: Vec<f64>,
+    t: Vec<f64>,
+    f: Vec<f64>,
+    /// Tangents (frames per music second) at the knots.
+    m: Vec<f64>,
+}
+
+fn pchip_tangents(t: &[f64], f: &[f64]) -> Vec<f64> {
+    let n = t.len();
+    let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let d: Vec<f64> = (0..n - 1).map(|i| (f[i + 1] - f[i]) / h[i]).collect();
+    let mut m = vec![0.0; n];
+    if n == 2 {
+        m[0] = d[0];
+        m[1] = d[0];
+        return m;
+    }
+    for i in 1..n - 1 {
+        if d[i - 1] * d[i] <= 0.0 {
+            m[i] = 0.0;
+        } else {
+            let w1 = 2.0 * h[i] + h[i - 1];
+            let w2 = h[i] + 2.0 * h[i - 1];
+            m[i] = (w1 + w2) / (w1 / d[i - 1] + w2 / d[i]);
+        }
+    }
+    // One-sided three-point ends, kept monotone (the PCHIP end rule).
+    let end = |h0: f64, h1: f64, d0: f64, d1: f64| {
+        let mut v = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+        if v * d0 <= 0.0 {
+            v = 0.0;
+        } else if d0 * d1 <= 0.0 && v.abs() > 3.0 * d0.abs() {
+            v = 3.0 * d0;
+        }
+        v
+    };
+    m[0] = end(h[0], h[1], d[0], d[1]);
+    m[n - 1] = end(h[n - 2], h[n - 3], d[n - 2], d[n - 3]);
+    m
+}
+
+/// Largest derivative of the Hermite cubic on an interval of secant `d` with end
+/// tangents `m0`, `m1` (all in the same units).
+fn max_slope(m0: f64, m1: f64, d: f64) -> f64 {
+    // p'(s) = m0·(1 − 4s + 3s²) + m1·(3s² − 2s) + 6d·(s − s²), s ∈ [0, 1].
+    let a = 3.0 * m0 + 3.0 * m1 - 6.0 * d;
+    let b = -4.0 * m0 - 2.0 * m1 + 6.0 * d;
+    let c = m0;
+    let mut best = m0.max(m1);
+    if a < 0.0 {
+        let s = -b / (2.0 * a);
+        if (0.0..=1.0).contains(&s) {
+            best = best.max(a * s * s + b * s + c);
+        }
+    }
+    best
 }
 
 impl Warp {
-    /// Number of beat intervals actually used.
-    fn spans(&self) -> usize {
-        self.beats_s
-            .len()
-            .min(self.beat_frames.len())
-            .saturating_sub(1)
-    }
-
-    /// Clip frame shown at music time `t`. Outside the beat boundaries the first
-    /// or last interval's rate goes on, which the seams' blend windows rely on.
-    pub fn frame_at(&self, t: f64) -> f64 {
-        let n = self.spans();
-        if n == 0 {
-            return self.beat_frames.first().copied().unwrap_or(0.0);
+    /// The warp through `knots` (strictly increasing in both `t` and `frame`), with the
+    /// accents' tangents eased and every tangent kept within `limits` × `fps`.
+    pub fn new(knots: &[Knot], fps: f64, limits: SpeedLimits) -> Warp {
+        let t: Vec<f64> = knots.iter().map(|k| k.t).collect();
+        let f: Vec<f64> = knots.iter().map(|k| k.frame).collect();
+        if knots.len() < 2 {
+            return Warp {
+                m: vec![fps; t.len()],
+                t,
+                f,
+            };
         }
-        // The interval holding t, clamped to the first and last.
-        let i = match self.beats_s[..=n].partition_point(|&b| b <= t) {
-            0 => 0,
-            k => (k - 1).min(n - 1),
-        };
-        let (b0, b1) = (self.beats_s[i], self.beats_s[i + 1]);
-        let (f0, f1) = (self.beat_frames[i], self.beat_frames[i + 1]);
-        f0 + (t - b0) / (b1 - b0) * (f1 - f0)
+        let mut m = pchip_tangents(&t, &f);
+        let (lo, hi) = (limits.min * fps, limits.max * fps);
+        for (mi, k) in m.iter_mut().zip(knots) {
+            if k.accent {
+                *mi *= EASE;
+            }
+            *mi = mi.clamp(lo, hi);
+        }
+        // Keep the fastest moment of every interval within the limit: pull the tangents
+        // back towards the secant until it is (the secant itself is within the limits
+        // whenever the knots are).
+        for i in 0..t.len() - 1 {
+            let d = (f[i + 1] - f[i]) / (t[i + 1] - t[i]);
+            for _ in 0..30 {
+                if max_slope(m[i], m[i + 1], d) <= hi.max(d) + 1e-9 {
+                    break;
+                }
+                m[i] = 0.5 * (m[i] + d);
+                m[i + 1] = 0.5 * (m[i + 1] + d);
+            }
+        }
+        Warp { t, f, m }
     }
 
-    /// Playback speed of each beat interval: clip seconds per music second.
-    pub fn speeds(&self, clip_fps: f64) -> Vec<f64> {
-        (0..self.spans())
-            .map(|i| {
-                let clip_s = (self.beat_frames[i + 1] - self.beat_frames[i]) / clip_fps;
-                clip_s / (self.beats_s[i + 1] - self.beats_s[i])
-            })
-            .collect()
+    /// A warp of constant speed `rate` (frames per music second) through one point.
+    pub fn linear(t0: f64, frame0: f64, rate: f64) -> Warp {
+        Warp {
+            t: vec![t0],
+            f: vec![frame0],
+            m: vec![rate],
+        }
+    }
+
+    pub fn start(&self) -> (f64, f64) {
+        (self.t[0], self.f[0])
+    }
+
+    pub fn end(&self) -> (f64, f64) {
+        (*self.t.last().expect("knots"), *self.f.last().expect("knots"))
+    }
+
+    /// Clip frame shown at music time `t`; outside the knots the end tangent goes on.
+    pub fn frame_at(&self, t: f64) -> f64 {
+        let n = self.t.len();
+        if t <= self.t[0] || n == 1 {
+            return self.f[0] + (t - self.t[0]) * self.m[0];
+        }
+        if t >= self.t[n - 1] {
+            return self.f[n - 1] + (t - self.t[n - 1]) * self.m[n - 1];
+        }
+        let i = self.t.partition_point(|&x| x <= t) - 1;
+        let h = self.t[i + 1] - self.t[i];
+        let s = (t - self.t[i]) / h;
+        let (s2, s3) = (s * s, s * s * s);
+        (2.0 * s3 - 3.0 * s2 + 1.0) * self.f[i]
+            + (s3 - 2.0 * s2 + s) * h * self.m[i]
+            + (-2.0 * s3 + 3.0 * s2) * self.f[i + 1]
+            + (s3 - s2) * h * self.m[i + 1]
+    }
+
+    /// Playback speed (frames per music second) at music time `t`.
+    pub fn rate_at(&self, t: f64) -> f64 {
+        let n = self.t.len();
+        if t <= self.t[0] || n == 1 {
+            return self.m[0];
+        }
+        if t >= self.t[n - 1] {
+            return self.m[n - 1];
+        }
+        let i = self.t.partition_point(|&x| x <= t) - 1;
+        let h = self.t[i + 1] - self.t[i];
+        let s = (t - self.t[i]) / h;
+        let d = (self.f[i + 1] - self.f[i]) / h;
+        let (m0, m1) = (self.m[i], self.m[i + 1]);
+        m0 * (1.0 - 4.0 * s + 3.0 * s * s) + m1 * (3.0 * s * s - 2.0 * s) + 6.0 * d * (s - s * s)
     }
 }
 
@@ -53,22 +190,66 @@ impl Warp {
 mod tests {
     use super::*;
 
+    fn knots(pairs: &[(f64, f64, bool)]) -> Vec<Knot> {
+        pairs
+            .iter()
+            .map(|&(t, frame, accent)| Knot { t, frame, accent })
+            .collect()
+    }
+
     #[test]
-    fn beats_land_on_beats_and_rates_extend_outside() {
-        let w = Warp {
-            beats_s: vec![1.0, 1.5, 2.5],
-            beat_frames: vec![100.0, 130.0, 150.0, 999.0],
-        };
-        assert_eq!(w.frame_at(1.0), 100.0);
-        assert_eq!(w.frame_at(1.5), 130.0);
-        assert_eq!(w.frame_at(2.5), 150.0);
-        assert!((w.frame_at(1.25) - 115.0).abs() < 1e-12);
-        assert!((w.frame_at(2.0) - 140.0).abs() < 1e-12);
-        // Before the first beat: the first interval's 60 frames/s.
-        assert!((w.frame_at(0.5) - 70.0).abs() < 1e-12);
-        // After the last: the last interval's 20 frames/s.
-        assert!((w.frame_at(3.0) - 160.0).abs() < 1e-12);
-        let s = w.speeds(60.0);
-        assert!((s[0] - 1.0).abs() < 1e-12 && (s[1] - 1.0 / 3.0).abs() < 1e-12);
+    fn passes_through_its_knots_monotone_and_c1() {
+        let k = knots(&[
+            (0.0, 0.0, false),
+            (0.5, 30.0, true),
+            (1.0, 55.0, true),
+            (1.5, 90.0, true),
+            (2.0, 118.0, false),
+        ]);
+        let w = Warp::new(&k, 60.0, SpeedLimits::default());
+        for kn in &k {
+            assert!((w.frame_at(kn.t) - kn.frame).abs() < 1e-9);
+        }
+        let mut prev = w.frame_at(0.0);
+        let mut prev_rate = w.rate_at(0.0);
+        for i in 1..=2000 {
+            let t = i as f64 * 0.001;
+            let f = w.frame_at(t);
+            assert!(f > prev, "monotone at {t}");
+            let r = w.rate_at(t);
+            // C¹: the rate moves little between neighbouring instants, also across knots.
+            assert!((r - prev_rate).abs() < 1.0, "rate jumps at {t}: {prev_rate} -> {r}");
+            // The numeric derivative agrees with rate_at.
+            assert!(((f - prev) / 0.001 - r).abs() < 0.5);
+            assert!(r >= 0.67 * 60.0 - 1e-6 && r <= 1.5 * 60.0 + 1e-6, "{r} at {t}");
+            prev = f;
+            prev_rate = r;
+        }
+    }
+
+    #[test]
+    fn accents_are_eased_within_the_limits() {
+        let k = knots(&[(0.0, 0.0, false), (1.0, 60.0, true), (2.0, 120.0, false)]);
+        let w = Warp::new(&k, 60.0, SpeedLimits::default());
+        assert!((w.rate_at(1.0) - EASE * 60.0).abs() < 1e-6);
+        // Faster between the beats to make up for it.
+        assert!(w.rate_at(0.5) > 60.0 && w.rate_at(1.5) > 60.0);
+        // An accent already at the lower limit is not slowed further.
+        let slow = knots(&[(0.0, 0.0, false), (1.0, 41.0, true), (2.0, 82.0, false)]);
+        let w = Warp::new(&slow, 60.0, SpeedLimits::default());
+        assert!(w.rate_at(1.0) >= 0.67 * 60.0 - 1e-9);
+    }
+
+    #[test]
+    fn extends_with_its_end_tangents() {
+        let w = Warp::new(
+            &knots(&[(1.0, 10.0, false), (2.0, 70.0, false)]),
+            60.0,
+            SpeedLimits::default(),
+        );
+        assert!((w.frame_at(0.0) - (10.0 - 60.0)).abs() < 1e-9);
+        assert!((w.frame_at(3.0) - 130.0).abs() < 1e-9);
+        let l = Warp::linear(2.0, 100.0, 30.0);
+        assert!((l.frame_at(3.0) - 130.0).abs() < 1e-12);
     }
 }

@@ -1,17 +1,17 @@
-//! Foot locking: a post-pass over the synthesised channel values that pins each
-//! foot's ankle horizontally while the foot is on the ground, with analytic
-//! two-bone IK on the thigh and shin. Time warping (feet move faster) and the
-//! transition blends (two differently placed feet interpolated) make planted feet
-//! slide; this undoes it. Formulas: docs/synthesis.md.
+//! Foot locking: a pass over channel values that holds each foot's ankle (nearly) still
+//! horizontally while the foot is on the ground, with analytic two-bone IK on the thigh
+//! and shin. It cleans the library's clips at ingest (mocap feet slide a little) and,
+//! in synthesis, the transition blends (two differently placed feet interpolated).
+//! Formulas: docs/synthesis.md.
 
 use glam::{DQuat, DVec3};
 use serde::Serialize;
 
-use super::pose::blend_weight;
-use crate::motion::body::BodyMap;
-use crate::motion::fk::FkPlan;
-use crate::motion::rotation::{euler_for_channels, rotation_axis};
-use crate::motion::Skeleton;
+use super::body::BodyMap;
+use super::ease::blend_weight;
+use super::fk::FkPlan;
+use super::rotation::{euler_for_channels, rotation_axis};
+use super::Skeleton;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct FootLockOptions {
@@ -25,6 +25,10 @@ pub struct FootLockOptions {
     pub ramp_s: f64,
     /// The ankle is never moved further than this from where the motion put it, m.
     pub max_shift_m: f64,
+    /// A planted foot keeps the shape of its own small movements, scaled down so that it
+    /// creeps no faster than this, m/s: pinning it dead still would flatten the leg's
+    /// speed and move the body's accents off the beat.
+    pub creep_m_s: f64,
 }
 
 impl Default for FootLockOptions {
@@ -35,6 +39,7 @@ impl Default for FootLockOptions {
             min_contact_s: 0.1,
             ramp_s: 0.15,
             max_shift_m: 0.25,
+            creep_m_s: 0.15,
         }
     }
 }
@@ -86,6 +91,19 @@ pub fn lock_feet(
     fps: f64,
     values: &mut [f64],
     opts: &FootLockOptions,
+) -> FootLockReport {
+    lock_feet_near(skeleton, unit_m, fps, values, opts, None)
+}
+
+/// [`lock_feet`] for the contacts that overlap one of the inclusive frame ranges `near`
+/// only (all contacts with `None`).
+pub fn lock_feet_near(
+    skeleton: &Skeleton,
+    unit_m: f64,
+    fps: f64,
+    values: &mut [f64],
+    opts: &FootLockOptions,
+    near: Option<&[(usize, usize)]>,
 ) -> FootLockReport {
     let skip = |why: &str| FootLockReport {
         skipped: Some(why.to_string()),
@@ -149,7 +167,10 @@ pub fn lock_feet(
     let mut report = FootLockReport::default();
     for (l, w) in legs.iter().zip(&world) {
         let ankles_m: Vec<DVec3> = w.iter().map(|x| x.ankle_p * unit_m).collect();
-        let intervals = contacts(&ankles_m, ground, fps, opts);
+        let mut intervals = contacts(&ankles_m, ground, fps, opts);
+        if let Some(near) = near {
+            intervals.retain(|&(s, e)| near.iter().any(|&(a, b)| s <= b && e >= a));
+        }
         report.intervals += intervals.len();
         let shifts = shifts(&ankles_m, &intervals, fps, opts);
         // Bend axis in the thigh's frame, kept for frames where the leg is straight.
@@ -311,12 +332,23 @@ fn shifts(
     for &(s, e) in intervals {
         let count = (e - s + 1) as f64;
         let lock = flat(ankles[s..=e].iter().copied().sum::<DVec3>() / count);
+        // The contact's own movement about its mean, shrunk to creep at most.
+        let fastest = (s..e)
+            .map(|f| flat(ankles[f + 1] - ankles[f]).length() * fps)
+            .fold(0.0, f64::max);
+        let keep = if fastest > opts.creep_m_s {
+            opts.creep_m_s / fastest
+        } else {
+            1.0
+        };
+        let target = |f: usize| lock + (flat(ankles[f]) - lock) * keep;
         let lo = s.saturating_sub(ramp);
         let hi = (e + ramp).min(n - 1);
         for f in lo..=hi {
             let out = if f < s { s - f } else { f.saturating_sub(e) };
             let w = blend_weight(out as f64 / (ramp + 1) as f64);
-            pull[f] += (lock - flat(ankles[f])) * w;
+            let goal = target(f.clamp(s, e));
+            pull[f] += (goal - flat(ankles[f])) * w;
             weight[f] += w;
         }
     }

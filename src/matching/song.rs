@@ -1,0 +1,229 @@
+//! The motion graph as one song can use it (docs/matching.md, "Per song").
+//!
+//! A window lasting `d` clip seconds, on a music segment lasting `D` seconds, plays at
+//! speed `d / D`. Only windows whose speed keeps inside a band around 1 are offered, so
+//! the time warp has room to pin accents to beats within its playback limits; the band
+//! widens step by step when a style has too little material at the song's tempo. Their
+//! features are taken *as rendered* at that speed (`motion::features::rendered_at`) and
+//! z-scored over the windows offered, and the walk stays in the largest strongly
+//! connected component of what is offered.
+
+use super::normalize::FeatureStats;
+use super::space::MotionSpace;
+use super::MatchError;
+use crate::graph::{largest_scc, MotionGraph};
+use crate::motion::features::{rendered_at, FEATURE_COUNT};
+
+/// Speed bands tried in turn (clip seconds per music second).
+pub const SPEED_BANDS: [(f64, f64); 4] = [(0.8, 1.25), (0.72, 1.4), (0.67, 1.5), (0.4, 2.5)];
+/// A band is used when its component has at least this many windows.
+pub const MIN_WINDOWS: usize = 24;
+
+/// Which windows a song may use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SongFilter<'a> {
+    /// Only windows whose clips all have this style (`None`: any).
+    pub style: Option<&'a str>,
+    /// Typical length of the song's music segments, seconds.
+    pub segment_s: f64,
+}
+
+/// The windows one song may use, ready for the search.
+#[derive(Debug, Clone)]
+pub struct SongGraph {
+    /// Graph node of each local node.
+    pub nodes: Vec<usize>,
+    /// Playback speed each local node needs.
+    pub speeds: Vec<f64>,
+    /// Raw features of each local node as rendered at its speed.
+    pub rendered: Vec<Vec<f64>>,
+    pub space: MotionSpace,
+    /// The speed band used.
+    pub band: (f64, f64),
+}
+
+impl SongGraph {
+    /// Graph nodes of a local path.
+    pub fn to_graph(&self, path: &[usize]) -> Vec<usize> {
+        path.iter().map(|&i| self.nodes[i]).collect()
+    }
+}
+
+/// Largest component of the windows that pass `keep`, as (members, local adjacency).
+fn component(graph: &MotionGraph, keep: &[bool]) -> (Vec<usize>, Vec<Vec<usize>>) {
+    let pairs: Vec<(usize, usize)> = graph
+        .edges
+        .iter()
+        .enumerate()
+        .filter(|(a, _)| keep[*a])
+        .flat_map(|(a, es)| es.iter().filter(|e| keep[e.to]).map(move |e| (a, e.to)))
+        .collect();
+    let inside = largest_scc(graph.nodes.len(), &pairs);
+    let members: Vec<usize> = (0..graph.nodes.len()).filter(|&i| inside[i]).collect();
+    let mut local = vec![usize::MAX; graph.nodes.len()];
+    for (k, &g) in members.iter().enumerate() {
+        local[g] = k;
+    }
+    let adjacency = members
+        .iter()
+        .map(|&g| {
+            graph.edges[g]
+                .iter()
+                .filter(|e| inside[e.to])
+                .map(|e| local[e.to])
+                .collect()
+        })
+        .collect();
+    (members, adjacency)
+}
+
+pub fn song_graph(
+    graph: &MotionGraph,
+    filter: &SongFilter<'_>,
+    cache_bytes: usize,
+) -> Result<SongGraph, MatchError> {
+    if graph.nodes.is_empty() {
+        return Err(MatchError::EmptyGraph);
+    }
+    if graph.edges.len() != graph.nodes.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} nodes but {} edge lists",
+            graph.nodes.len(),
+            graph.edges.len()
+        )));
+    }
+    if !(filter.segment_s.is_finite() && filter.segment_s > 0.0) {
+        return Err(MatchError::InvalidOption(format!(
+            "segment length {} s",
+            filter.segment_s
+        )));
+    }
+    let styled: Vec<bool> = graph
+        .nodes
+        .iter()
+        .map(|n| filter.style.is_none_or(|s| n.style.as_deref() == Some(s)))
+        .collect();
+    if !styled.iter().any(|&b| b) {
+        return Err(MatchError::NoStyle(filter.style.unwrap_or("").to_string()));
+    }
+    let speed = |i: usize| graph.nodes[i].duration_s / filter.segment_s;
+    // Each unit gets an equal share of the segment's beats, so every unit (not only the
+    // window on average) must play within the band.
+    let unit_speeds: Vec<(f64, f64)> = graph
+        .nodes
+        .iter()
+        .map(|n| {
+            let share = filter.segment_s / n.units.len().max(1) as f64;
+            n.units.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &u| {
+                let s = graph.unit_seconds(u) / share;
+                (lo.min(s), hi.max(s))
+            })
+        })
+        .collect();
+    let mut chosen = None;
+    let skip: usize = std::env::var("XB").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+    let min_w: usize = std::env::var("XM").ok().and_then(|v| v.parse().ok()).unwrap_or(MIN_WINDOWS);
+    for band in SPEED_BANDS.into_iter().skip(skip).chain([(0.0, f64::INFINITY)]) {
+        let keep: Vec<bool> = (0..graph.nodes.len())
+            .map(|i| styled[i] && unit_speeds[i].0 >= band.0 && unit_speeds[i].1 <= band.1)
+            .collect();
+        let (members, adjacency) = component(graph, &keep);
+        let enough = members.len() >= min_w || band.1.is_infinite();
+        if !members.is_empty() && (enough || chosen.is_none()) {
+            let done = enough;
+            chosen = Some((band, members, adjacency));
+            if done {
+                break;
+            }
+        }
+    }
+    let (band, nodes, adjacency) = chosen.ok_or(MatchError::NoPath { segments: 1 })?;
+    let speeds: Vec<f64> = nodes.iter().map(|&g| speed(g)).collect();
+    let rendered: Vec<Vec<f64>> = nodes
+        .iter()
+        .zip(&speeds)
+        .map(|(&g, &s)| {
+            let f: [f64; FEATURE_COUNT] = graph.nodes[g]
+                .features
+                .as_slice()
+                .try_into()
+                .map_err(|_| MatchError::InvalidGraph(format!("node {g} has not 37 features")))?;
+            Ok(rendered_at(&f, s).to_vec())
+        })
+        .collect::<Result<_, MatchError>>()?;
+    let stats = FeatureStats::from_rows(&rendered)
+        .map_err(|e| MatchError::InvalidGraph(format!("node features: {e}")))?;
+    let normalised: Vec<Vec<f64>> = rendered.iter().map(|r| stats.normalise(r)).collect();
+    let space = MotionSpace::from_parts(normalised, adjacency, cache_bytes)?;
+    Ok(SongGraph {
+        nodes,
+        speeds,
+        rendered,
+        space,
+        band,
+    })
+}
+
+/// A song as matching needs it: raw features per music segment.
+#[derive(Debug, Clone, Copy)]
+pub struct SongMusic<'a> {
+    /// The 30 Tzanetakis & Cook features, z-scored with `stats` (corpus mean, std).
+    pub features: &'a [Vec<f64>],
+    pub stats: (&'a [f64], &'a [f64]),
+    /// Energy descriptors (`music::ENERGY_NAMES`), z-scored within the song: what matters
+    /// is where this song gets louder, not how loud it is against other music.
+    pub energy: &'a [Vec<f64>],
+}
+
+/// The chosen path (graph nodes) and what the song graph offered.
+#[derive(Debug, Clone)]
+pub struct SongMatch {
+    pub result: super::MatchResult,
+    /// Playback speed of each chosen window.
+    pub speeds: Vec<f64>,
+    pub band: (f64, f64),
+    /// Windows the song could use.
+    pub offered: usize,
+}
+
+/// Match one song: the song graph, normalised music, both steps, graph node indices.
+/// `model` indexes the 30 features followed by the energy descriptors.
+pub fn match_song(
+    graph: &MotionGraph,
+    music: &SongMusic<'_>,
+    model: &super::CorrelationModel,
+    strategy: super::Strategy,
+    seed: u64,
+    filter: &SongFilter<'_>,
+    opts: &super::MatchOptions,
+) -> Result<SongMatch, MatchError> {
+    opts.validate()?;
+    if music.features.is_empty() {
+        return Err(MatchError::NoSegments);
+    }
+    if music.energy.len() != music.features.len() {
+        return Err(MatchError::FeatureLength {
+            row: music.energy.len(),
+            expected: music.features.len(),
+            found: music.energy.len(),
+        });
+    }
+    let song = song_graph(graph, filter, opts.cache_bytes)?;
+    let z = super::normalize::normalise_music(music.features, music.stats.0, music.stats.1)?;
+    let energy = FeatureStats::from_rows(music.energy)?.normalise_rows(music.energy)?;
+    let within = if std::env::var("XWS").is_ok() { FeatureStats::from_rows(music.features)?.normalise_rows(music.features)? } else { z.clone() };
+    let correlates: Vec<Vec<f64>> = within
+        .iter()
+        .zip(&energy)
+        .map(|(a, b)| a.iter().chain(b).copied().collect())
+        .collect();
+    let mut result = super::search(&song.space, &z, &correlates, model, strategy, seed, opts)?;
+    let speeds = result.path.iter().map(|&i| song.speeds[i]).collect();
+    result.path = song.to_graph(&result.path);
+    Ok(SongMatch {
+        result,
+        speeds,
+        band: song.band,
+        offered: song.nodes.len(),
+    })
+}

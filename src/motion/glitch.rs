@@ -1,0 +1,252 @@
+//! One-frame pose jumps in the source motion, found and repaired at ingest.
+//!
+//! Optical mocap sometimes swaps or loses markers for a frame or two: a limb jumps away
+//! and back. Played in a dance, that is a visible pop. A glitch shows as a spike of the
+//! summed root-relative joint acceleration
+//! `A(t) = Σ_j ‖r_j(t+1) − 2·r_j(t) + r_j(t−1)‖`, `r_j = p_j − p_root`,
+//! far above the clip's own 95th percentile, over a short stretch of frames; real dance
+//! accelerations spread over many frames and stay within a few times that percentile.
+//! A glitch is repaired by interpolating every joint's local transform (rotations by slerp,
+//! translations linearly) from the last good frame before it to the first good one after.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::fk::FkPlan;
+use super::rotation::write_local;
+use super::Clip;
+
+/// A spike this many times the clip's 95th percentile of `A(t)` is a glitch. Clean CMU
+/// dance peaks at ≤ 9×, marker swaps at 11–31× (docs/motion-features.md).
+pub const SPIKE_RATIO: f64 = 10.0;
+/// A spike lasting longer than this is fast motion, not a glitch.
+pub const MAX_GLITCH_S: f64 = 0.15;
+
+/// One repaired stretch of a clip.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Repair {
+    /// First and last replaced frame (inclusive).
+    pub start: usize,
+    pub end: usize,
+    /// Peak `A(t)` over the clip's 95th percentile (0 for ranges given by the manifest).
+    pub peak_ratio: f64,
+}
+
+/// Summed root-relative acceleration per frame (entries 0 and n−1 are 0).
+fn relative_acceleration(points: &[Vec<DVec3>], joints: usize) -> Vec<f64> {
+    let n = points.len();
+    let mut a = vec![0.0; n];
+    for t in 1..n.saturating_sub(1) {
+        let (p0, p1, p2) = (&points[t - 1], &points[t], &points[t + 1]);
+        a[t] = (0..joints)
+            .map(|j| {
+                let r0 = p0[j] - p0[0];
+                let r1 = p1[j] - p1[0];
+                let r2 = p2[j] - p2[0];
+                (r2 - 2.0 * r1 + r0).length()
+            })
+            .sum();
+    }
+    a
+}
+
+fn percentile(mut v: Vec<f64>, q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Stretches of frames (inclusive) that hold a glitch, from frame `first` on.
+pub fn detect(points: &[Vec<DVec3>], joints: usize, fps: f64, first: usize) -> Vec<Repair> {
+    let a = relative_acceleration(points, joints);
+    let n = a.len();
+    if n < 5 || first + 3 >= n {
+        return Vec::new();
+    }
+    let scale = percentile(a[first..].to_vec(), 0.95);
+    if scale <= 0.0 {
+        return Vec::new();
+    }
+    let max_len = ((MAX_GLITCH_S * fps).round() as usize).max(3);
+    let mut out: Vec<Repair> = Vec::new();
+    let mut t = first.max(1);
+    while t < n - 1 {
+        if a[t] / scale <= SPIKE_RATIO {
+            t += 1;
+            continue;
+        }
+        // The spike's extent: frames above a third of the threshold, gaps of one allowed.
+        let low = SPIKE_RATIO / 3.0;
+        let (mut s, mut e) = (t, t);
+        while s > first.max(1) && a[s - 1] / scale > low {
+            s -= 1;
+        }
+        while e + 2 < n && (a[e + 1] / scale > low || a[e + 2] / scale > SPIKE_RATIO) {
+            e += 1;
+        }
+        let peak = a[s..=e].iter().fold(0.0f64, |m, v| m.max(*v)) / scale;
+        t = e + 1;
+        if e - s + 1 > max_len + 2 {
+            continue; // long: real fast motion
+        }
+        // A displaced frame f shows in the second difference at f−1, f and f+1; a
+        // marker swap often shakes the frames around it too. Replace the whole stretch.
+        if s == 0 || e + 1 >= n {
+            continue;
+        }
+        out.push(Repair {
+            start: s,
+            end: e,
+            peak_ratio: peak,
+        });
+    }
+    out
+}
+
+/// Replace frames `start..=end` of `clip` by a cubic Hermite curve of each joint's local
+/// transform from frame `start − 1` to frame `end + 1`, with the velocities of the good
+/// frames on either side, so the motion goes through the gap without a kink (rotations as
+/// rotation vectors relative to the frame before the gap). Ranges touching the clip's
+/// ends hold the nearest good frame.
+pub fn repair(clip: &mut Clip, start: usize, end: usize) {
+    let n = clip.frame_count();
+    if n < 2 || start > end || start >= n {
+        return;
+    }
+    let end = end.min(n - 1);
+    let plan = FkPlan::new(&clip.skeleton);
+    let cc = clip.channel_count();
+    let frame = |values: &[f64], f: usize| values[f * cc..(f + 1) * cc].to_vec();
+    let (a, b) = match (start.checked_sub(1), (end + 1 < n).then_some(end + 1)) {
+        (Some(a), Some(b)) => (a, b),
+        (Some(a), None) => (a, a),
+        (None, Some(b)) => (b, b),
+        (None, None) => return,
+    };
+    let fa = frame(&clip.values, a);
+    if a == b {
+        for f in start..=end {
+            clip.values[f * cc..(f + 1) * cc].copy_from_slice(&fa);
+        }
+        return;
+    }
+    let fb = frame(&clip.values, b);
+    // The frames just outside the good ends give the velocities.
+    let fa0 = frame(&clip.values, a.saturating_sub(1));
+    let fb1 = frame(&clip.values, (b + 1).min(n - 1));
+    let starts = clip.skeleton.channel_starts();
+    let h = (b - a).max(1) as f64;
+    for f in start..=end {
+        let s = (f - a) as f64 / h;
+        let (s2, s3) = (s * s, s * s * s);
+        let (h00, h10, h01, h11) = (
+            2.0 * s3 - 3.0 * s2 + 1.0,
+            s3 - 2.0 * s2 + s,
+            -2.0 * s3 + 3.0 * s2,
+            s3 - s2,
+        );
+        let mut out = vec![0.0; cc];
+        for (j, joint) in clip.skeleton.joints.iter().enumerate() {
+            let (ta, qa) = plan.local(&fa, j);
+            let (tb, qb) = plan.local(&fb, j);
+            let (ta0, qa0) = plan.local(&fa0, j);
+            let (tb1, qb1) = plan.local(&fb1, j);
+            // Rotations as rotation vectors relative to qa (small across a short gap).
+            let rel = |q: glam::DQuat| {
+                let d = qa.inverse() * q;
+                let d = if d.w < 0.0 { -d } else { d };
+                d.to_scaled_axis()
+            };
+            let (ra0, rb, rb1) = (rel(qa0), rel(qb), rel(qb1));
+            let r = rb * h01 + (-ra0) * h * h10 + (rb1 - rb) * h * h11;
+            let t = ta * h00 + tb * h01 + (ta - ta0) * h * h10 + (tb1 - tb) * h * h11;
+            let q = qa * glam::DQuat::from_scaled_axis(r);
+            let range = starts[j]..starts[j] + joint.channels.len();
+            write_local(&joint.channels, t, q, &mut out[range]);
+        }
+        clip.values[f * cc..(f + 1) * cc].copy_from_slice(&out);
+    }
+}
+
+/// Find and repair every glitch of `clip` (plus the `known` inclusive ranges, e.g. from a
+/// library manifest), returning what was replaced. `points` are the clip's joint positions
+/// before the repair.
+pub fn repair_clip(
+    clip: &mut Clip,
+    points: &[Vec<DVec3>],
+    first: usize,
+    known: &[(usize, usize)],
+    unit_m: f64,
+) -> Vec<Repair> {
+    let fps = clip.fps();
+    let joints = clip.skeleton.joints.len();
+    let mut found = detect(points, joints, fps, first);
+    for &(s, e) in known {
+        if !found.iter().any(|r| r.start <= e && r.end >= s) {
+            found.push(Repair {
+                start: s,
+                end: e,
+                peak_ratio: 0.0,
+            });
+        }
+    }
+    found.sort_by_key(|r| r.start);
+    for r in &found {
+        repair(clip, r.start, r.end);
+    }
+    // A repair can leave a smaller step at its edges: look again, a few times.
+    for _ in 0..REPASSES {
+        let again = detect(&super::fk::clip_points_m(clip, unit_m), joints, fps, first);
+        if again.is_empty() {
+            break;
+        }
+        for r in &again {
+            repair(clip, r.start.saturating_sub(1).max(1), r.end + 1);
+        }
+        found.extend(again);
+    }
+    found.sort_by_key(|r| (r.start, r.end));
+    found
+}
+
+/// Detection passes after the first repair.
+const REPASSES: usize = 2;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track(n: usize, f: impl Fn(usize) -> Vec<DVec3>) -> Vec<Vec<DVec3>> {
+        (0..n).map(f).collect()
+    }
+
+    #[test]
+    fn a_one_frame_jump_is_found_and_smooth_fast_motion_is_not() {
+        let fps = 60.0;
+        let smooth = |t: usize| {
+            let x = t as f64 / fps;
+            vec![
+                DVec3::new(0.2 * x, 1.0, 0.0),
+                DVec3::new(0.2 * x + 0.3 * (3.0 * x).sin(), 1.4, 0.1 * (5.0 * x).cos()),
+                DVec3::new(0.2 * x - 0.3, 0.5 + 0.2 * (4.0 * x).sin(), 0.0),
+            ]
+        };
+        let clean = track(600, smooth);
+        assert!(detect(&clean, 3, fps, 0).is_empty());
+        let mut bad = clean.clone();
+        bad[300][1].y += 0.4; // the arm jumps for one frame
+        let found = detect(&bad, 3, fps, 0);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(found[0].start <= 300 && found[0].end >= 300 && found[0].end - found[0].start <= 2);
+        assert!(found[0].peak_ratio > SPIKE_RATIO);
+        // Two displaced frames are one glitch of two frames.
+        let mut bad2 = clean.clone();
+        bad2[200][2].x += 0.3;
+        bad2[201][2].x += 0.3;
+        let found = detect(&bad2, 3, fps, 0);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(found[0].start <= 200 && found[0].end >= 201 && found[0].end - found[0].start <= 3);
+    }
+}

@@ -1,0 +1,258 @@
+//! Which motion accents land on which music beats: a dynamic programme over a stretch of
+//! clip (a run of units the clip plays without a cut) and the music beats it covers
+//! (docs/synthesis.md).
+//!
+//! The stretch's first frame lands on its first beat and its last frame on its last beat.
+//! In between, each accent `k` (clip frame `a_k`, weight `w_k`) may be pinned to one beat
+//! `i` (time `b_i`, strength `s_i`). A chain of pins is scored
+//!
+//! ```text
+//! Σ_pins w_k·(½ + ½·s_i) − Σ_unpinned w_j·(1 − exp(−d_j² / 2σ²)) − λ Σ_steps ln²(v / v̄)
+//! ```
+//!
+//! where a step between consecutive pins plays at speed `v = Δframes / fps / Δt`, which
+//! must stay within the playback limits, `v̄` is the stretch's mean speed, an unpinned
+//! accent lands where the straight line between its neighbouring pins puts it, `d_j` from
+//! the nearest beat, and σ = 50 ms is the tolerance of the beat-alignment score. The best
+//! chain becomes the knots of the warp.
+
+use super::timewarp::{Knot, SpeedLimits};
+use crate::motion::Accent;
+
+/// Tolerance of a beat hit, seconds (the BAS σ).
+pub const SIGMA_S: f64 = 0.05;
+/// Weight of the speed-smoothness term.
+pub const SMOOTHNESS: f64 = 2.0;
+/// An accent is considered for the beats up to this many beat periods from where a
+/// constant speed would put it.
+const REACH_BEATS: f64 = 1.5;
+
+/// Music beats of the stretch: times (the first and last are its ends) and strengths in
+/// `[0, 1]` (1 = the song's strong beats).
+#[derive(Debug, Clone, Copy)]
+pub struct BeatGrid<'a> {
+    pub times: &'a [f64],
+    pub strengths: &'a [f64],
+}
+
+fn miss(d: f64) -> f64 {
+    1.0 - (-d * d / (2.0 * SIGMA_S * SIGMA_S)).exp()
+}
+
+/// Distance from `t` to the nearest of the sorted `times`.
+fn nearest(t: f64, times: &[f64]) -> f64 {
+    let i = times.partition_point(|&b| b < t);
+    let mut d = f64::INFINITY;
+    if i < times.len() {
+        d = d.min(times[i] - t);
+    }
+    if i > 0 {
+        d = d.min(t - times[i - 1]);
+    }
+    d
+}
+
+/// Knots pinning accents of clip frames `[c0, c1]` (at `fps`) to the beats of `grid`.
+/// Falls back to the two end knots when no chain keeps within the limits.
+pub fn align(
+    grid: BeatGrid<'_>,
+    c0: f64,
+    c1: f64,
+    accents: &[Accent],
+    fps: f64,
+    limits: SpeedLimits,
+) -> Vec<Knot> {
+    let b = grid.times;
+    let n = b.len();
+    let ends = vec![
+        Knot {
+            t: b[0],
+            frame: c0,
+            accent: false,
+        },
+        Knot {
+            t: b[n - 1],
+            frame: c1,
+            accent: false,
+        },
+    ];
+    if n < 3 || c1 <= c0 {
+        return ends;
+    }
+    let span_t = b[n - 1] - b[0];
+    let mean = (c1 - c0) / fps / span_t;
+    let period = span_t / (n - 1) as f64;
+    // Accents strictly inside, at least a frame from the ends.
+    let inner: Vec<Accent> = accents
+        .iter()
+        .copied()
+        .filter(|a| a.frame > c0 + 1.0 && a.frame < c1 - 1.0)
+        .collect();
+    // Candidates: (beat, accent index); 0 and last are the fixed ends.
+    let mut cands: Vec<(usize, Option<usize>, f64)> = vec![(0, None, c0)];
+    for (i, &bt) in b.iter().enumerate().take(n - 1).skip(1) {
+        let expect = c0 + (bt - b[0]) * mean * fps;
+        let reach = REACH_BEATS * period * mean * fps;
+        for (k, a) in inner.iter().enumerate() {
+            if (a.frame - expect).abs() <= reach {
+                cands.push((i, Some(k), a.frame));
+            }
+        }
+    }
+    cands.push((n - 1, None, c1));
+    // cands is sorted by beat; DP over predecessors with smaller beat and frame.
+    let m = cands.len();
+    let mut score = vec![f64::NEG_INFINITY; m];
+    let mut back = vec![usize::MAX; m];
+    score[0] = 0.0;
+    for j in 1..m {
+        let (i, k, f) = cands[j];
+        let gain = k.map_or(0.0, |k| {
+            inner[k].weight * (0.5 + 0.5 * grid.strengths.get(i).copied().unwrap_or(1.0))
+        });
+        for p in 0..j {
+            let (i0, k0, f0) = cands[p];
+            if i0 >= i || f0 >= f || score[p] == f64::NEG_INFINITY {
+                continue;
+            }
+            let dt = b[i] - b[i0];
+            let v = (f - f0) / fps / dt;
+            if v < limits.min || v > limits.max {
+                continue;
+            }
+            // Accents skipped between the two pins, where the straight line puts them.
+            let from = k0.map_or(0, |k| k + 1);
+            let mut lost = 0.0;
+            for a in &inner[from..] {
+                if a.frame >= f {
+                    break;
+                }
+                if a.frame <= f0 {
+                    continue;
+                }
+                let t = b[i0] + (a.frame - f0) / (f - f0) * dt;
+                lost += a.weight * miss(nearest(t, b));
+            }
+            let s = score[p] + gain - lost - SMOOTHNESS * (v / mean).ln().powi(2);
+            if s > score[j] {
+                score[j] = s;
+                back[j] = p;
+            }
+        }
+    }
+    if score[m - 1] == f64::NEG_INFINITY {
+        return ends;
+    }
+    let mut knots = Vec::new();
+    let mut j = m - 1;
+    loop {
+        let (i, k, f) = cands[j];
+        knots.push(Knot {
+            t: b[i],
+            frame: f,
+            accent: k.is_some(),
+        });
+        if j == 0 {
+            break;
+        }
+        j = back[j];
+    }
+    knots.reverse();
+    knots
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn acc(frames: &[f64]) -> Vec<Accent> {
+        frames
+            .iter()
+            .map(|&frame| Accent { frame, weight: 1.0 })
+            .collect()
+    }
+
+    #[test]
+    fn irregular_accents_are_pinned_to_a_regular_beat() {
+        // Beats every 0.5 s; the clip (60 fps) has accents every ~30 frames, jittered.
+        let beats: Vec<f64> = (0..9).map(|i| 10.0 + 0.5 * i as f64).collect();
+        let strengths = vec![1.0; beats.len()];
+        let accents = acc(&[33.0, 58.0, 95.0, 118.0, 152.0, 177.0, 212.0]);
+        let k = align(
+            BeatGrid {
+                times: &beats,
+                strengths: &strengths,
+            },
+            0.0,
+            240.0,
+            &accents,
+            60.0,
+            SpeedLimits::default(),
+        );
+        let pinned: Vec<&Knot> = k.iter().filter(|k| k.accent).collect();
+        assert_eq!(pinned.len(), 7, "{k:?}");
+        for p in &pinned {
+            // Each pin sits on a beat.
+            assert!(beats.iter().any(|&b| (b - p.t).abs() < 1e-12));
+        }
+        for w in k.windows(2) {
+            let v = (w[1].frame - w[0].frame) / 60.0 / (w[1].t - w[0].t);
+            assert!((0.67..=1.5).contains(&v), "{v}");
+        }
+    }
+
+    #[test]
+    fn accents_too_close_together_are_not_all_pinned() {
+        // Two accents 0.1 s apart cannot both land on beats 0.5 s apart at ≥ 0.67×.
+        let beats: Vec<f64> = (0..5).map(|i| 0.5 * i as f64).collect();
+        let strengths = vec![1.0; 5];
+        let accents = acc(&[30.0, 36.0, 90.0]);
+        let k = align(
+            BeatGrid {
+                times: &beats,
+                strengths: &strengths,
+            },
+            0.0,
+            120.0,
+            &accents,
+            60.0,
+            SpeedLimits::default(),
+        );
+        let pinned = k.iter().filter(|k| k.accent).count();
+        assert_eq!(pinned, 2, "{k:?}");
+    }
+
+    #[test]
+    fn stronger_beats_win_when_the_motion_is_at_half_time() {
+        // 8 beats of 0.4 s over 3.2 s of clip at its own speed; accents halfway between
+        // beats, every two beats: they may go to the even or to the odd beats.
+        let beats: Vec<f64> = (0..9).map(|i| 0.4 * i as f64).collect();
+        let accents = acc(&[36.0, 84.0, 132.0, 180.0]);
+        let pinned_parity = |strong: usize| {
+            let strengths: Vec<f64> = (0..9)
+                .map(|i| if i % 2 == strong { 1.0 } else { 0.0 })
+                .collect();
+            let k = align(
+                BeatGrid {
+                    times: &beats,
+                    strengths: &strengths,
+                },
+                0.0,
+                192.0,
+                &accents,
+                60.0,
+                SpeedLimits::default(),
+            );
+            let on = |parity: usize| {
+                k.iter()
+                    .filter(|k| k.accent && ((k.t / 0.4).round() as usize) % 2 == parity)
+                    .count()
+            };
+            (on(strong), on(1 - strong))
+        };
+        for strong in [0, 1] {
+            let (on_strong, on_weak) = pinned_parity(strong);
+            assert!(on_strong >= 3 && on_strong > on_weak, "{strong}: {on_strong} vs {on_weak}");
+        }
+    }
+}
