@@ -248,10 +248,10 @@ pub fn generate_with(
             segment_s: segment_length_s(&segs),
         },
         &crate::matching::MatchOptions {
-            correlation_weight: std::env::var("XW").ok().and_then(|v| v.parse().ok()).unwrap_or(CORRELATION_WEIGHT),
+            correlation_weight: CORRELATION_WEIGHT,
             diversity: CANDIDATE_DIVERSITY,
-            beam_width: std::env::var("XBW").ok().and_then(|v| v.parse().ok()).unwrap_or(BEAM_WIDTH),
-            per_node: std::env::var("XPN").ok().and_then(|v| v.parse().ok()).unwrap_or(PER_NODE),
+            beam_width: BEAM_WIDTH,
+            per_node: PER_NODE,
             ..crate::matching::MatchOptions::default()
         },
     )?;

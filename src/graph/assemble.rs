@@ -13,8 +13,9 @@ use crate::motion::features::{features_with_map, FEATURE_RATE_HZ};
 use crate::motion::fk::FkPlan;
 use crate::motion::{MotionError, Skeleton, StoredClip};
 
-/// Units per window: 16 motion beats (danced on the beat) and 8 (danced at half time).
-pub const WINDOW_UNITS: [usize; 2] = [4, 2];
+/// Units per window: 32 motion beats (danced at double time, on slow music), 16 (on the
+/// beat) and 8 (at half time, on fast music).
+pub const WINDOW_UNITS: [usize; 3] = [8, 4, 2];
 /// Longest over shortest unit of one window, at most.
 pub const MAX_TEMPO_RATIO: f64 = 1.25;
 

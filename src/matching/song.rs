@@ -18,6 +18,8 @@ use crate::motion::features::{rendered_at, FEATURE_COUNT};
 pub const SPEED_BANDS: [(f64, f64); 4] = [(0.8, 1.25), (0.72, 1.4), (0.67, 1.5), (0.4, 2.5)];
 /// A band is used when its component has at least this many windows.
 pub const MIN_WINDOWS: usize = 24;
+/// The time warp's playback limits (`synthesis::SpeedLimits`): bands inside them first.
+pub const PLAYBACK: (f64, f64) = (0.67, 1.5);
 
 /// Which windows a song may use.
 #[derive(Debug, Clone, PartialEq)]
@@ -120,19 +122,44 @@ pub fn song_graph(
             })
         })
         .collect();
-    let mut chosen = None;
-    let skip: usize = std::env::var("XB").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
-    let min_w: usize = std::env::var("XM").ok().and_then(|v| v.parse().ok()).unwrap_or(MIN_WINDOWS);
-    for band in SPEED_BANDS.into_iter().skip(skip).chain([(0.0, f64::INFINITY)]) {
-        let keep: Vec<bool> = (0..graph.nodes.len())
-            .map(|i| styled[i] && unit_speeds[i].0 >= band.0 && unit_speeds[i].1 <= band.1)
-            .collect();
-        let (members, adjacency) = component(graph, &keep);
-        let enough = members.len() >= min_w || band.1.is_infinite();
-        if !members.is_empty() && (enough || chosen.is_none()) {
-            let done = enough;
-            chosen = Some((band, members, adjacency));
-            if done {
+    // Double time (a window of more than 16 motion beats on a 16-beat segment) puts
+    // half its accents between the beats: it is offered only where nothing else fits.
+    let double = |i: usize| graph.nodes[i].beats > 16;
+    // In turn: single and half time within the playback limits, then double time within
+    // them, then anything at any speed (a style with too little material). A tier is
+    // taken by its first band with [`MIN_WINDOWS`] windows; the last tier, whatever it has.
+    let within = |b: &(f64, f64)| b.0 >= PLAYBACK.0 && b.1 <= PLAYBACK.1;
+    let tiers: [(bool, &dyn Fn(&(f64, f64)) -> bool); 3] =
+        [(false, &within), (true, &within), (true, &|b| !within(b))];
+    type Pick = ((f64, f64), Vec<usize>, Vec<Vec<usize>>);
+    let mut chosen: Option<Pick> = None;
+    for (allow_double, admits) in tiers {
+        let mut best: Option<Pick> = None;
+        for band in SPEED_BANDS.into_iter().chain([(0.0, f64::INFINITY)]) {
+            if !admits(&band) {
+                continue;
+            }
+            let keep: Vec<bool> = (0..graph.nodes.len())
+                .map(|i| {
+                    styled[i]
+                        && (allow_double || !double(i))
+                        && unit_speeds[i].0 >= band.0
+                        && unit_speeds[i].1 <= band.1
+                })
+                .collect();
+            let (members, adjacency) = component(graph, &keep);
+            let enough = members.len() >= MIN_WINDOWS;
+            if best.as_ref().is_none_or(|b| members.len() > b.1.len()) || enough {
+                best = Some((band, members, adjacency));
+            }
+            if enough {
+                break;
+            }
+        }
+        let last = admits(&(0.0, f64::INFINITY));
+        if let Some(b) = best {
+            if b.1.len() >= MIN_WINDOWS || (last && !b.1.is_empty()) {
+                chosen = Some(b);
                 break;
             }
         }
@@ -211,8 +238,7 @@ pub fn match_song(
     let song = song_graph(graph, filter, opts.cache_bytes)?;
     let z = super::normalize::normalise_music(music.features, music.stats.0, music.stats.1)?;
     let energy = FeatureStats::from_rows(music.energy)?.normalise_rows(music.energy)?;
-    let within = if std::env::var("XWS").is_ok() { FeatureStats::from_rows(music.features)?.normalise_rows(music.features)? } else { z.clone() };
-    let correlates: Vec<Vec<f64>> = within
+    let correlates: Vec<Vec<f64>> = z
         .iter()
         .zip(&energy)
         .map(|(a, b)| a.iter().chain(b).copied().collect())

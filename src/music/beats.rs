@@ -140,3 +140,64 @@ fn trim(local: &[f64], beats: Vec<usize>) -> Vec<usize> {
         .filter(|&b| b >= first && b <= last)
         .collect()
 }
+
+/// Continue a tracked beat sequence to both ends of the song, so that a dance keeps its
+/// beat through quiet or beatless stretches (where the tracker, like librosa, stops):
+/// each new beat is one local period (the median of the nearest 8 intervals) from the
+/// last, moved onto the strongest onset within ±8 % of the period when that onset is
+/// above the envelope's median, else left where the period puts it. Returns the beats and
+/// how many were added before and after.
+pub fn extend_to_ends(beats: &[usize], onset: &[f32]) -> (Vec<usize>, usize, usize) {
+    let n = onset.len();
+    if beats.len() < 2 || n == 0 {
+        return (beats.to_vec(), 0, 0);
+    }
+    let mut sorted: Vec<f32> = onset.to_vec();
+    sorted.sort_by(f32::total_cmp);
+    let floor = sorted[n / 2];
+    let period = |bs: &[usize]| -> f64 {
+        let mut iv: Vec<f64> = bs.windows(2).map(|w| (w[1] - w[0]) as f64).collect();
+        iv.sort_by(f64::total_cmp);
+        iv[iv.len() / 2]
+    };
+    let snap = |guess: f64, p: f64| -> Option<usize> {
+        if guess < 0.0 || guess > (n - 1) as f64 {
+            return None;
+        }
+        let r = (0.08 * p).round().max(1.0) as isize;
+        let g = guess.round() as isize;
+        let best = (g - r..=g + r)
+            .filter(|&i| i >= 0 && (i as usize) < n)
+            .max_by(|&a, &b| onset[a as usize].total_cmp(&onset[b as usize]))?;
+        Some(if onset[best as usize] > floor {
+            best as usize
+        } else {
+            g as usize
+        })
+    };
+    let mut out = beats.to_vec();
+    let mut after = 0;
+    loop {
+        let k = out.len();
+        let p = period(&out[k.saturating_sub(9)..]);
+        match snap(out[k - 1] as f64 + p, p) {
+            Some(b) if b > out[k - 1] => {
+                out.push(b);
+                after += 1;
+            }
+            _ => break,
+        }
+    }
+    let mut before = 0;
+    loop {
+        let p = period(&out[..out.len().min(9)]);
+        match snap(out[0] as f64 - p, p) {
+            Some(b) if b < out[0] => {
+                out.insert(0, b);
+                before += 1;
+            }
+            _ => break,
+        }
+    }
+    (out, before, after)
+}

@@ -49,6 +49,10 @@ pub struct MusicAnalysis {
     /// `[0, 1]`: how strongly the music marks the beat.
     #[serde(default)]
     pub beat_strengths: Vec<f64>,
+    /// Beats added before the first and after the last tracked one, continuing the
+    /// tracked beat to the song's ends (`beats::extend_to_ends`).
+    #[serde(default)]
+    pub beats_continued: [usize; 2],
     pub feature_names: Vec<String>,
     pub segments: Vec<MusicSegment>,
 }
@@ -211,7 +215,8 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         return Err(MusicError::NoBeat);
     }
     let fr = onset_frame_rate();
-    let beats_s: Vec<f64> = bt.beat_frames.iter().map(|&f| f as f64 / fr).collect();
+    let (beat_frames, before, after) = beats::extend_to_ends(&bt.beat_frames, &bt.onset);
+    let beats_s: Vec<f64> = beat_frames.iter().map(|&f| f as f64 / fr).collect();
     let mut segments = Vec::new();
     let mut first = 0;
     while first < beats_s.len() {
@@ -248,7 +253,8 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         duration_s,
         sample_rate: SAMPLE_RATE,
         tempo_bpm: bt.tempo_bpm,
-        beat_strengths: beat_strengths(&bt.onset, &bt.beat_frames),
+        beat_strengths: beat_strengths(&bt.onset, &beat_frames),
+        beats_continued: [before, after],
         beats_s,
         feature_names: feature_names().iter().map(|s| s.to_string()).collect(),
         segments,

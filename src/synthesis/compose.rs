@@ -44,6 +44,9 @@ pub struct Placement {
     pub accents_on_beats: usize,
 }
 
+/// A half beat's strength, relative to the weaker of its two beats, in double time.
+pub const HALF_BEAT_STRENGTH: f64 = 0.5;
+
 /// Playback measures of a synthesised dance.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct WarpReport {
@@ -153,16 +156,35 @@ fn slots_of(src: &Source<'_>, segments: &[DanceSegment]) -> Result<Vec<Slot>, Sy
             return Err(SynthesisError::BadBeats(s, seg.beats_s.len()));
         }
         let node = &src.graph.nodes[seg.node];
-        let per = 16 / node.units.len().max(1);
+        let units = node.units.len().clamp(1, 16);
+        let per = (16 / units).max(1);
         for (k, &u) in node.units.iter().enumerate() {
             let range = k * per..=(k + 1) * per;
+            let mut beats = seg.beats_s[range.clone()].to_vec();
+            let mut strengths: Vec<f64> = range
+                .map(|i| seg.strengths.get(i).copied().unwrap_or(1.0))
+                .collect();
+            // Double time: a unit's 4 motion beats over fewer music beats; its accents go
+            // on the beats and on the half beats between them (weaker).
+            let motion_beats = src.graph.units[u].beat_frames.len().saturating_sub(1);
+            while beats.len() - 1 < motion_beats {
+                let (b, w) = (beats.clone(), strengths.clone());
+                beats.clear();
+                strengths.clear();
+                for i in 0..b.len() - 1 {
+                    beats.push(b[i]);
+                    beats.push(0.5 * (b[i] + b[i + 1]));
+                    strengths.push(w[i]);
+                    strengths.push(HALF_BEAT_STRENGTH * w[i].min(w[i + 1]));
+                }
+                beats.push(b[b.len() - 1]);
+                strengths.push(w[w.len() - 1]);
+            }
             slots.push(Slot {
                 unit: u,
                 seg: s,
-                beats: seg.beats_s[range.clone()].to_vec(),
-                strengths: range
-                    .map(|i| seg.strengths.get(i).copied().unwrap_or(1.0))
-                    .collect(),
+                beats,
+                strengths,
             });
         }
     }
@@ -229,7 +251,8 @@ fn build_runs(
             .iter()
             .filter(|a| a.frame > c0 && a.frame < c1)
             .count();
-        let warp = Warp::new(&knots, clip.fps, opts.limits);
+        let warp =
+            Warp::new(&knots, clip.fps, opts.limits).within(0.0, (clip.frame_count - 1) as f64);
         let place = if r == 0 {
             // The dance starts at the floor origin.
             let start = Pose::sample(&plan, clip, warp.frame_at(0.0)).translations[0];

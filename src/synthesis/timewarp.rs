@@ -9,6 +9,8 @@
 
 /// Knot tangents at accents are this fraction of the Fritsch–Carlson tangent.
 pub const EASE: f64 = 0.7;
+/// Outside its knots a warp goes straight on when the clip has this much motion left.
+pub const ROOM_S: f64 = 1.0;
 
 /// Playback speed limits, as clip seconds per music second.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +44,9 @@ pub struct Warp {
     f: Vec<f64>,
     /// Tangents (frames per music second) at the knots.
     m: Vec<f64>,
+    /// Clip frames available outside the knots (the clip's first and last frame).
+    lo: f64,
+    hi: f64,
 }
 
 fn pchip_tangents(t: &[f64], f: &[f64]) -> Vec<f64> {
@@ -106,6 +111,8 @@ impl Warp {
                 m: vec![fps; t.len()],
                 t,
                 f,
+                lo: f64::NEG_INFINITY,
+                hi: f64::INFINITY,
             };
         }
         let mut m = pchip_tangents(&t, &f);
@@ -129,7 +136,38 @@ impl Warp {
                 m[i + 1] = 0.5 * (m[i + 1] + d);
             }
         }
-        Warp { t, f, m }
+        Warp {
+            t,
+            f,
+            m,
+            lo: f64::NEG_INFINITY,
+            hi: f64::INFINITY,
+        }
+    }
+
+    /// The same warp, easing to rest at the clip's first frame `lo` before the first knot
+    /// and at its last frame `hi` after the last one, where going on at the end tangent
+    /// would run out of clip (a frozen frame would make the speed jump).
+    pub fn within(mut self, lo: f64, hi: f64) -> Warp {
+        self.lo = lo;
+        self.hi = hi;
+        self
+    }
+
+    /// Extrapolation `tau ≥ 0` seconds beyond an end knot moving at `m` frames per second
+    /// towards a bound `room` frames away: straight on when the clip has at least
+    /// [`ROOM_S`] of motion there, else the quadratic that leaves the knot at `m` and comes
+    /// to rest on the bound, `m·τ − m²τ²/(4·room)` for `τ ≤ 2·room/m`.
+    fn beyond(m: f64, tau: f64, room: f64) -> f64 {
+        if m <= 0.0 || room >= m * ROOM_S {
+            return m * tau;
+        }
+        let room = room.max(0.0);
+        if room <= 0.0 {
+            return 0.0;
+        }
+        let t = tau.min(2.0 * room / m);
+        m * t - m * m * t * t / (4.0 * room)
     }
 
     /// A warp of constant speed `rate` (frames per music second) through one point.
@@ -138,6 +176,8 @@ impl Warp {
             t: vec![t0],
             f: vec![frame0],
             m: vec![rate],
+            lo: f64::NEG_INFINITY,
+            hi: f64::INFINITY,
         }
     }
 
@@ -152,11 +192,12 @@ impl Warp {
     /// Clip frame shown at music time `t`; outside the knots the end tangent goes on.
     pub fn frame_at(&self, t: f64) -> f64 {
         let n = self.t.len();
-        if t <= self.t[0] || n == 1 {
-            return self.f[0] + (t - self.t[0]) * self.m[0];
+        if t <= self.t[0] {
+            return self.f[0] - Self::beyond(self.m[0], self.t[0] - t, self.f[0] - self.lo);
         }
         if t >= self.t[n - 1] {
-            return self.f[n - 1] + (t - self.t[n - 1]) * self.m[n - 1];
+            return self.f[n - 1]
+                + Self::beyond(self.m[n - 1], t - self.t[n - 1], self.hi - self.f[n - 1]);
         }
         let i = self.t.partition_point(|&x| x <= t) - 1;
         let h = self.t[i + 1] - self.t[i];
@@ -171,11 +212,9 @@ impl Warp {
     /// Playback speed (frames per music second) at music time `t`.
     pub fn rate_at(&self, t: f64) -> f64 {
         let n = self.t.len();
-        if t <= self.t[0] || n == 1 {
-            return self.m[0];
-        }
-        if t >= self.t[n - 1] {
-            return self.m[n - 1];
+        let h = 1e-4;
+        if t <= self.t[0] || t >= self.t[n - 1] {
+            return (self.frame_at(t + h) - self.frame_at(t - h)) / (2.0 * h);
         }
         let i = self.t.partition_point(|&x| x <= t) - 1;
         let h = self.t[i + 1] - self.t[i];
