@@ -135,6 +135,53 @@ pub fn dance_segments(music: &MusicAnalysis) -> Vec<(Vec<f64>, Vec<f64>)> {
         .collect()
 }
 
+/// Matching for one analysed song: the chosen windows and their place on the music's
+/// beats, ready for synthesis.
+pub fn plan(
+    library: &Library,
+    music: &MusicAnalysis,
+    opts: &GenerateOptions,
+) -> Result<(crate::matching::SongMatch, Vec<DanceSegment>), GenerateError> {
+    let segs = dance_segments(music);
+    let features: Vec<Vec<f64>> = music.segments.iter().map(|s| s.features.clone()).collect();
+    let energy: Vec<Vec<f64>> = music.segments.iter().map(|s| s.energy.to_vec()).collect();
+    let stats = crate::music::corpus_stats();
+    let matched = crate::matching::match_song(
+        &library.graph,
+        &crate::matching::SongMusic {
+            features: &features,
+            stats: (&stats.mean, &stats.std),
+            energy: &energy,
+        },
+        &library.model,
+        opts.strategy,
+        opts.seed,
+        &crate::matching::SongFilter {
+            style: opts.style.as_deref(),
+            segment_s: segment_length_s(&segs),
+        },
+        &crate::matching::MatchOptions {
+            correlation_weight: CORRELATION_WEIGHT,
+            diversity: CANDIDATE_DIVERSITY,
+            beam_width: BEAM_WIDTH,
+            per_node: PER_NODE,
+            ..crate::matching::MatchOptions::default()
+        },
+    )?;
+    let segments = matched
+        .result
+        .path
+        .iter()
+        .zip(segs)
+        .map(|(&node, (beats_s, strengths))| DanceSegment {
+            node,
+            beats_s,
+            strengths,
+        })
+        .collect();
+    Ok((matched, segments))
+}
+
 /// Typical length of the song's 16-beat segments (the median over full ones).
 pub fn segment_length_s(segments: &[(Vec<f64>, Vec<f64>)]) -> f64 {
     let mut d: Vec<f64> = segments.iter().map(|(t, _)| t[16] - t[0]).collect();
@@ -229,46 +276,10 @@ pub fn generate_with(
     lap("music_analysis", &mut timings);
 
     check(progress, "matching", 0.4)?;
-    let segs = dance_segments(&music);
-    let features: Vec<Vec<f64>> = music.segments.iter().map(|s| s.features.clone()).collect();
-    let energy: Vec<Vec<f64>> = music.segments.iter().map(|s| s.energy.to_vec()).collect();
-    let stats = crate::music::corpus_stats();
-    let matched = crate::matching::match_song(
-        &library.graph,
-        &crate::matching::SongMusic {
-            features: &features,
-            stats: (&stats.mean, &stats.std),
-            energy: &energy,
-        },
-        &library.model,
-        opts.strategy,
-        opts.seed,
-        &crate::matching::SongFilter {
-            style: opts.style.as_deref(),
-            segment_s: segment_length_s(&segs),
-        },
-        &crate::matching::MatchOptions {
-            correlation_weight: CORRELATION_WEIGHT,
-            diversity: CANDIDATE_DIVERSITY,
-            beam_width: BEAM_WIDTH,
-            per_node: PER_NODE,
-            ..crate::matching::MatchOptions::default()
-        },
-    )?;
+    let (matched, segments) = plan(library, &music, opts)?;
     lap("matching", &mut timings);
 
     check(progress, "synthesising", 0.7)?;
-    let segments: Vec<DanceSegment> = matched
-        .result
-        .path
-        .iter()
-        .zip(&segs)
-        .map(|(&node, (times, strengths))| DanceSegment {
-            node,
-            beats_s: times.clone(),
-            strengths: strengths.clone(),
-        })
-        .collect();
     let dance = synthesize(
         &library.source(),
         &segments,

@@ -142,10 +142,11 @@ fn matching_beats_the_random_walk_on_structure_and_lands_on_the_beat() {
     let clip = dancegraph::motion::parse_bvh(g.bvh.as_bytes()).unwrap();
     let music =
         dancegraph::music::analyze_bytes(&common::music_fixture(), &Default::default()).unwrap();
-    let e = dancegraph::evaluation::evaluate(&music, &clip, &[]).unwrap();
+    let e = dancegraph::evaluation::evaluate(&music, None, &clip, &[]).unwrap();
+    // The target of every bundled track: a quarter above the chance level.
     assert!(
-        e.beats.bas_aist > e.beats.bas_aist_shifted,
-        "motion beats sit on the music's beats, not half a beat off: {:?}",
+        e.beats.bas_aist_excess > 0.25,
+        "motion beats sit on the music's beats: {:?}",
         e.beats
     );
 }

@@ -51,16 +51,19 @@ async fn ingest_builds_a_strongly_connected_graph_of_close_poses() {
         .unwrap();
     let t = &report.totals;
     assert_eq!(t.clips, 3);
-    assert!(t.segments >= 10, "{t:?}");
-    assert!(t.graph_nodes >= 5 && t.graph_nodes <= t.segments, "{t:?}");
-    assert!(
-        t.edges >= t.graph_nodes,
-        "every node has an out-edge: {t:?}"
+    assert!(t.units >= 20, "{t:?}");
+    assert!(t.graph_nodes >= 5, "{t:?}");
+    assert!(t.edges >= t.units / 2, "units have out-edges: {t:?}");
+    assert_eq!(
+        t.nodes_per_style.values().sum::<i64>(),
+        t.graph_nodes,
+        "every window counted under one style"
     );
 
     let lib = store::load_library(&pool, "default").await.unwrap();
     assert_eq!(lib.graph.nodes.len() as i64, t.graph_nodes);
-    assert_eq!(lib.graph.edge_count() as i64, t.edges);
+    let unit_edges: usize = lib.graph.unit_edges.iter().map(Vec::len).sum();
+    assert_eq!(unit_edges as i64, t.edges);
     let pairs: Vec<(usize, usize)> = lib
         .graph
         .edges
@@ -76,21 +79,24 @@ async fn ingest_builds_a_strongly_connected_graph_of_close_poses() {
     );
     for node in &lib.graph.nodes {
         assert_eq!(node.features.len(), 37);
-        assert_eq!(node.beat_frames.len(), 17);
+        assert!([2, 4, 8].contains(&node.units.len()), "{:?}", node.units);
+        assert_eq!(node.beats, 4 * node.units.len());
+        // Consecutive units of a window are joined by a unit edge.
+        for w in node.units.windows(2) {
+            assert!(lib.graph.unit_edge(w[0], w[1]).is_some());
+        }
     }
 
     // Transitions join poses that really are close: recompute one distance by FK.
     let plan = dancegraph::motion::fk::FkPlan::new(&lib.skeleton);
-    let window = |clip: usize, frame: usize| -> Vec<[f64; 3]> {
+    let window = |clip: usize, frame: f64| -> Vec<[f64; 3]> {
         let c = &lib.clips[clip];
         let half = params.window_s * 0.5 * c.fps;
         let (mut pos, mut rot) = (Vec::new(), Vec::new());
         let mut out = Vec::new();
         for k in 0..params.window_samples {
             let t = -half + 2.0 * half * k as f64 / (params.window_samples - 1) as f64;
-            let f = (frame as f64 + t)
-                .round()
-                .clamp(0.0, (c.frame_count - 1) as f64) as usize;
+            let f = (frame + t).round().clamp(0.0, (c.frame_count - 1) as f64) as usize;
             plan.pose(c.frame(f), &mut pos, &mut rot);
             out.extend(
                 pos.iter()
@@ -100,20 +106,24 @@ async fn ingest_builds_a_strongly_connected_graph_of_close_poses() {
         out
     };
     let mut transitions = 0;
-    for (a, edges) in lib.graph.edges.iter().enumerate() {
+    for (a, edges) in lib.graph.unit_edges.iter().enumerate() {
         for e in edges.iter().filter(|e| !e.natural) {
-            let (na, nb) = (&lib.graph.nodes[a], &lib.graph.nodes[e.to]);
-            let (_, cost) = align_point_clouds(
-                &window(na.clip, na.end_frame),
-                &window(nb.clip, nb.start_frame),
-            );
+            let (ua, ub) = (&lib.graph.units[a], &lib.graph.units[e.to]);
+            let (_, cost) =
+                align_point_clouds(&window(ua.clip, ua.span().1), &window(ub.clip, ub.span().0));
             assert!(
                 (cost.sqrt() - e.cost).abs() < 1e-3,
                 "stored {} vs recomputed {}",
                 e.cost,
                 cost.sqrt()
             );
-            assert!(e.cost <= params.max_rms_m + 1e-9);
+            let same_style = lib.clips[ua.clip].style == lib.clips[ub.clip].style;
+            let limit = if same_style {
+                params.max_rms_m
+            } else {
+                params.max_rms_other_group_m
+            };
+            assert!(e.cost <= limit + 1e-9, "{} over {limit}", e.cost);
             transitions += 1;
         }
     }
@@ -267,10 +277,12 @@ fn the_ingest_command_prints_totals_and_refuses_bad_input_in_one_line() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["clips", "segments", "edges", "graph_nodes"] {
+    for key in ["clips", "units", "edges", "graph_nodes"] {
         assert!(v[key].is_number(), "{key} in {v}");
     }
     assert_eq!(v["clips"], 1);
+    // One salsa clip: every graph node is salsa.
+    assert_eq!(v["nodes_per_style"]["salsa"], v["graph_nodes"]);
 
     let bad = dir.path().join("not.bvh");
     std::fs::write(&bad, b"RIFF....WAVEfmt ").unwrap();

@@ -148,7 +148,7 @@ fn learned_model_prefers_the_dance_that_follows_the_relation() {
 
 #[test]
 fn default_model_resolves_by_name_and_survives_reordering() {
-    let mut music: Vec<&str> = vec!["centroid_mean", "flux_mean", "beat_sum", "zcr_mean"];
+    let mut music: Vec<&str> = vec!["centroid_mean", "loudness_db", "beat_sum", "zcr_mean"];
     let mut motion: Vec<&str> = vec!["velocity_mean", "velocity_var", "acceleration_mean"];
     let model = default_model(&music, &motion);
     assert_eq!(model.pairs.len(), 4);
@@ -169,7 +169,7 @@ fn default_model_resolves_by_name_and_survives_reordering() {
     }
     // Missing names drop pairs instead of pointing at the wrong feature.
     assert_eq!(
-        default_model(&["flux_mean"], &["velocity_mean"])
+        default_model(&["loudness_db"], &["velocity_mean"])
             .pairs
             .len(),
         2
@@ -223,12 +223,15 @@ fn example_pair_from_a_music_analysis() {
         first_beat: i * 16,
         beat_count: 16,
         features: vec![i as f64; 30],
+        energy: Default::default(),
     };
     let analysis = MusicAnalysis {
         duration_s: 24.0,
         sample_rate: 22050,
         tempo_bpm: 120.0,
         beats_s: (0..48).map(|b| b as f64 * 0.5).collect(),
+        beat_strengths: vec![1.0; 48],
+        beats_continued: [0, 0],
         feature_names: (0..30).map(|i| format!("f{i}")).collect(),
         segments: (0..3).map(seg).collect(),
     };
@@ -274,7 +277,7 @@ async fn models_are_stored_upserted_and_loaded() {
             .len(),
         1
     );
-    let fallback = load_or_default(&pool, "default", &["flux_mean"], &["velocity_mean"])
+    let fallback = load_or_default(&pool, "default", &["loudness_db"], &["velocity_mean"])
         .await
         .unwrap();
     assert_eq!(fallback.name, "default");

@@ -47,11 +47,11 @@ fn graph(rng: &mut ChaCha8Rng, n: usize, degree: usize) -> MotionGraph {
             .into_iter()
             .enumerate()
             .map(|(i, f)| Node {
-                segment_id: i as i64,
-                clip: 0,
-                start_frame: 0,
-                end_frame: 16,
-                beat_frames: (0..17).map(f64::from).collect(),
+                window_id: i as i64,
+                units: vec![i],
+                beats: 16,
+                style: None,
+                duration_s: 8.0,
                 features: f.iter().map(|v| 3.0 * v + 10.0).collect(),
             })
             .collect(),
@@ -70,6 +70,7 @@ fn graph(rng: &mut ChaCha8Rng, n: usize, degree: usize) -> MotionGraph {
                     .collect()
             })
             .collect(),
+        ..MotionGraph::default()
     }
 }
 
@@ -409,7 +410,7 @@ fn bad_input_is_an_error_not_a_panic() {
     )
     .unwrap_err();
     assert_eq!(rand_err.code(), "invalid_graph");
-    let mut bad_model = default_model(&["flux_mean"], &["velocity_mean"]);
+    let mut bad_model = default_model(&["loudness_db"], &["velocity_mean"]);
     bad_model.pairs[0].motion_feature = 99;
     let e = choose_path(
         &[vec![0.0; 30]],

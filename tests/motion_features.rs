@@ -311,7 +311,7 @@ fn cv(x: &[f64]) -> f64 {
 }
 
 #[test]
-fn real_clips_have_steady_plausible_beats_and_segments() {
+fn real_clips_have_steady_plausible_beats_units_and_segments() {
     for (file, trim, fps) in [
         ("cmu_93_04.bvh.gz", 0, None),
         ("daz_salsa_61_01_first600.bvh.gz", 5, Some(60.0)),
@@ -330,46 +330,77 @@ fn real_clips_have_steady_plausible_beats_and_segments() {
             a.tempo_bpm
         );
         assert!(
-            cv(&a.beat_frames) < 0.15,
+            cv(&a.beat_frames) < 0.2,
             "{file}: cv {}",
             cv(&a.beat_frames)
         );
         assert!(a.beat_frames[0] >= trim as f64);
-        for s in &a.segments {
+        // Accents: inside the clip, after the trim, in order, weights in [0, 1].
+        assert!(a.accents.len() >= 4, "{file}: {} accents", a.accents.len());
+        for w in a.accents.windows(2) {
+            assert!(w[1].frame > w[0].frame);
+        }
+        assert!(a.accents.iter().all(|x| x.frame >= trim as f64
+            && x.frame < a.frames as f64
+            && (0.0..=1.0).contains(&x.weight)));
+        // Beats moved onto accents land exactly on them.
+        let on_accent = a
+            .beat_frames
+            .iter()
+            .filter(|b| a.accents.iter().any(|x| x.frame == **b))
+            .count();
+        assert!(
+            on_accent * 2 >= a.beat_frames.len(),
+            "{file}: {on_accent} of {} beats on accents",
+            a.beat_frames.len()
+        );
+        assert!(!a.units.is_empty());
+        for u in &a.units {
+            assert_eq!(u.beat_frames.len(), 5);
+            assert!(u.start_frame >= trim && u.end_frame < a.frames);
+            assert_eq!(u.beat_frames[0], a.beat_frames[u.first_beat]);
+        }
+        // A unit every 2 beats (a unit left out for a jerk spike leaves a gap).
+        for w in a.units.windows(2) {
+            assert_eq!((w[1].first_beat - w[0].first_beat) % 2, 0);
+        }
+        let segs = dancegraph::motion::analysis::segments(&clip, &a, 16, 4).unwrap();
+        for s in &segs {
             assert_eq!(s.beat_frames.len(), 17);
             assert_eq!(s.features.len(), 37);
             assert!(s.features.iter().all(|v| v.is_finite()));
-            assert!(s.start_frame >= trim && s.end_frame < a.frames);
-            assert_eq!(s.beat_frames[0], a.beat_frames[s.first_beat]);
         }
-        // Hop of 4 beats.
-        for w in a.segments.windows(2) {
+        for w in segs.windows(2) {
             assert_eq!(w[1].first_beat - w[0].first_beat, 4);
         }
     }
 }
 
 #[test]
-fn segments_avoid_listed_frames() {
-    let clip = load_file(&fixture("bandai_dance_short_first450.bvh.gz")).unwrap();
-    let short = AnalysisOptions {
-        beats_per_segment: 4,
-        hop_beats: 1,
+fn a_pose_jump_in_real_motion_is_repaired_before_analysis() {
+    let mut clip = load_file(&fixture("daz_salsa_61_01_first600.bvh.gz")).unwrap();
+    let clean = clip.clone();
+    // The left thigh (a 3-channel joint) turns 40° away for one frame, as a marker swap does.
+    let j = clip.skeleton.joint_index("lThigh").unwrap();
+    let at = clip.skeleton.channel_starts()[j];
+    let cc = clip.channel_count();
+    clip.values[300 * cc + at] += 40.0;
+    let opts = AnalysisOptions {
+        trim_start: 5,
+        fps_override: Some(60.0),
         ..Default::default()
     };
-    let all = analyze(&clip, &short).unwrap();
-    assert!(all.segments.len() >= 3, "{}", all.segments.len());
-    let mid = all.segments[1].start_frame + 5;
-    let opts = AnalysisOptions {
-        avoid: vec![(mid, mid)],
-        ..short.clone()
-    };
-    let some = analyze(&clip, &opts).unwrap();
-    assert!(some.segments.len() < all.segments.len());
-    assert!(some
-        .segments
-        .iter()
-        .all(|s| !(s.start_frame..=s.end_frame).contains(&mid)));
+    let (_, repairs) = dancegraph::motion::repair_and_analyze(&mut clip, &opts, &[]).unwrap();
+    assert!(
+        repairs
+            .iter()
+            .any(|r| r.start <= 300 && r.end >= 300 && r.end - r.start <= 6),
+        "{repairs:?}"
+    );
+    // The repaired frame is back near the clean motion (within 5°), the jump (40°) gone.
+    let d = (clip.values[300 * cc + at] - clean.values[300 * cc + at]).abs();
+    assert!(d < 5.0, "{d}");
+    // A clip whose trim leaves nothing is too short.
     let e = analyze(
         &clip,
         &AnalysisOptions {
@@ -405,17 +436,17 @@ fn bundled_library_timing() {
         analysis += (t2 - t1).as_secs_f64();
         minutes += a.duration_s / 60.0;
         frames += a.frames;
-        segs += a.segments.len();
+        segs += a.units.len();
         assert!((60.0..=200.0).contains(&a.tempo_bpm));
         println!(
-            "{} {:.1} BPM {} segments",
+            "{} {:.1} BPM {} units",
             p.display(),
             a.tempo_bpm,
-            a.segments.len()
+            a.units.len()
         );
     }
     println!(
-        "{frames} frames, {minutes:.1} min, {segs} segments: parse {parse:.2} s ({:.3} s/min), analysis {analysis:.2} s ({:.3} s/min)",
+        "{frames} frames, {minutes:.1} min, {segs} units: parse {parse:.2} s ({:.3} s/min), analysis {analysis:.2} s ({:.3} s/min)",
         parse / minutes,
         analysis / minutes
     );

@@ -14,7 +14,11 @@ fn clip_beats_match_librosa() {
     let reference = reference("librosa_clips.json");
     for r in &reference.tracks {
         let a = analyse(&r.file);
-        let f = f_measure(&a.beats_s, &r.beats_s);
+        // The tracker's own beats: librosa, like it, stops where the pulse does; the beats
+        // continued from there to the song's ends are not part of the comparison.
+        let [before, after] = a.beats_continued;
+        let tracked = &a.beats_s[before..a.beats_s.len() - after];
+        let f = f_measure(tracked, &r.beats_s);
         let tempo_err = (a.tempo_bpm - r.tempo_bpm).abs() / r.tempo_bpm;
         assert!(f >= 0.9, "{}: F = {f:.3}", r.file);
         assert!(
@@ -151,4 +155,37 @@ fn corpus_accuracy_table() {
         std::fs::write(path, serde_json::to_string_pretty(&stats).unwrap() + "\n").unwrap();
     }
     assert!(good * 2 > reference.tracks.len(), "most tracks must match");
+}
+
+#[test]
+fn beats_continue_to_both_ends_of_the_song_at_the_tracked_period() {
+    let mut continued = 0;
+    for name in ["crossroads_12s.ogg", "race1_12s.ogg"] {
+        let a = analyse(name);
+        continued += a.beats_continued[0] + a.beats_continued[1];
+        let b = &a.beats_s;
+        let period = 60.0 / a.tempo_bpm;
+        let [before, after] = a.beats_continued;
+        assert!(
+            b[0] >= 0.0 && b[0] < period * 1.1,
+            "{name}: first beat {}",
+            b[0]
+        );
+        let last = *b.last().unwrap();
+        assert!(
+            last <= a.duration_s && a.duration_s - last < period * 1.1,
+            "{name}: last {last}"
+        );
+        // Added beats keep the tracked beat's spacing (snapped within ±8 % of it).
+        let added = (0..before).chain(b.len() - after - 1..b.len() - 1);
+        for i in added {
+            let gap = b[i + 1] - b[i];
+            assert!(
+                (gap / period - 1.0).abs() < 0.2,
+                "{name}: beat {i} gap {gap} vs {period}"
+            );
+        }
+    }
+    // The tracker stops short of the ends on these clips, so beats were added.
+    assert!(continued > 0);
 }

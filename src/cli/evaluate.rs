@@ -44,7 +44,8 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let limits = Limits::default();
     let bytes = crate::store::sources::read_capped(&args.music, limits.max_bytes as u64)?;
-    let audio = music::decode_mono(&bytes, &limits).with_context(|| args.music.display().to_string())?;
+    let audio =
+        music::decode_mono(&bytes, &limits).with_context(|| args.music.display().to_string())?;
     let music = music::analyze_samples(&audio).with_context(|| args.music.display().to_string())?;
     let clip =
         crate::motion::load_file(&args.bvh).with_context(|| args.bvh.display().to_string())?;

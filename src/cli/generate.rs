@@ -96,11 +96,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::Ok(library)
     })?;
     let passes = args.passes.options();
-    let generated = crate::generate::generate_with(&library, &music, &opts, &passes, &mut |stage, _| {
-        bar.set_message(stage.to_string());
-        true
-    })
-    .with_context(|| format!("{}", args.music.display()))?;
+    let generated =
+        crate::generate::generate_with(&library, &music, &opts, &passes, &mut |stage, _| {
+            bar.set_message(stage.to_string());
+            true
+        })
+        .with_context(|| format!("{}", args.music.display()))?;
     bar.finish_and_clear();
     let body = match format {
         OutputFormat::Bvh => generated.bvh.as_bytes(),

@@ -124,7 +124,8 @@ impl BeatScores {
     pub fn compute(envelope: &[f64], fps: f64, music_beats_s: &[f64]) -> BeatScores {
         let motion = motion_beats_aist(envelope, fps);
         let period = median_period(music_beats_s);
-        let shifted = |k: f64| -> Vec<f64> { music_beats_s.iter().map(|b| b + k * period).collect() };
+        let shifted =
+            |k: f64| -> Vec<f64> { music_beats_s.iter().map(|b| b + k * period).collect() };
         let chance = |f: &dyn Fn(&[f64]) -> f64| -> f64 {
             (0..CHANCE_SHIFTS)
                 .map(|k| f(&shifted(k as f64 / CHANCE_SHIFTS as f64)))
@@ -206,14 +207,20 @@ mod tests {
         let e: Vec<f64> = (0..1800)
             .map(|i| 1.0 - (std::f64::consts::TAU * 2.0 * i as f64 / fps).cos())
             .collect();
-        let music: Vec<f64> = (1..59).map(|k| 0.5 * k as f64).collect();
+        // Every minimum of the envelope (0 s … 29.5 s, and the one at the clip's last
+        // frame) has a music beat.
+        let music: Vec<f64> = (0..=60).map(|k| 0.5 * k as f64).collect();
         let s = BeatScores::compute(&e, fps, &music);
-        assert!(s.bas_aist > 0.99);
+        assert!(s.bas_aist > 0.99, "{s:?}");
         assert!(s.phase_concentration > 0.99 && s.mean_phase.min(1.0 - s.mean_phase) < 0.01);
         // Uniform phase: E[exp(-d²/2σ²)] over d uniform in a 0.5 s cycle is
         // σ·sqrt(2π)/0.5 ≈ 0.2507 (the tails beyond ±0.25 s are negligible).
         let expected = SIGMA_S * (2.0 * std::f64::consts::PI).sqrt() / 0.5;
-        assert!((s.bas_aist_chance - expected).abs() < 0.01, "{}", s.bas_aist_chance);
+        assert!(
+            (s.bas_aist_chance - expected).abs() < 0.01,
+            "{}",
+            s.bas_aist_chance
+        );
         assert!(s.bas_aist_worst_case < 1e-4);
         // Half a beat late: concentrated, but at phase 0.5, and at the worst case.
         let late: Vec<f64> = music.iter().map(|b| b + 0.25).collect();

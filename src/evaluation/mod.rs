@@ -7,9 +7,9 @@ pub mod seams;
 pub mod structure;
 
 pub use beats::{bas_aist, bas_bailando, motion_beats_aist, BeatScores};
-pub use structure::{structure_score, StructureScore};
 pub use feet::{foot_skating, FootSkating};
 pub use seams::seam_jump_ratio;
+pub use structure::{structure_score, StructureScore};
 
 use glam::DVec3;
 
@@ -184,7 +184,9 @@ pub fn jerk_ratio(positions: &[Vec<DVec3>], fps: f64) -> f64 {
     let mut jerk: Vec<f64> = (3..positions.len())
         .map(|t| {
             (0..joints)
-                .map(|j| (rel(t, j) - 3.0 * rel(t - 1, j) + 3.0 * rel(t - 2, j) - rel(t - 3, j)).length())
+                .map(|j| {
+                    (rel(t, j) - 3.0 * rel(t - 1, j) + 3.0 * rel(t - 2, j) - rel(t - 3, j)).length()
+                })
                 .sum::<f64>()
                 * fps
                 * fps

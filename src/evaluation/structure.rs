@@ -67,7 +67,10 @@ pub fn music_descriptors(y: &[f32], music: &MusicAnalysis) -> Vec<Vec<f64>> {
         .segments
         .iter()
         .map(|seg| {
-            let (a, b) = (frame(seg.start_s), frame(seg.end_s).max(frame(seg.start_s) + 1));
+            let (a, b) = (
+                frame(seg.start_s),
+                frame(seg.end_s).max(frame(seg.start_s) + 1),
+            );
             let b = b.min(frames);
             let n = (b - a).max(1) as f64;
             let mut row: Vec<f64> = (0..MEL_BANDS)
@@ -77,7 +80,9 @@ pub fn music_descriptors(y: &[f32], music: &MusicAnalysis) -> Vec<Vec<f64>> {
             row.push(10.0 * mean_energy.max(1e-12).log10());
             let ob = b.min(onset.len());
             let oa = a.min(ob);
-            row.push(onset[oa..ob].iter().map(|&v| v as f64).sum::<f64>() / (ob - oa).max(1) as f64);
+            row.push(
+                onset[oa..ob].iter().map(|&v| v as f64).sum::<f64>() / (ob - oa).max(1) as f64,
+            );
             row
         })
         .collect()
@@ -130,7 +135,8 @@ pub fn motion_descriptors(
                 (d.x * d.x + d.z * d.z).sqrt() * fps
             };
             let volume = |t: usize| {
-                let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+                let (mut lo, mut hi) =
+                    (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
                 for p in &joints[t] {
                     lo = lo.min(*p);
                     hi = hi.max(*p);
@@ -170,7 +176,13 @@ fn zscore_columns(rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
     rows.iter()
         .map(|r| {
             (0..dims)
-                .map(|k| if std[k] > 1e-12 { (r[k] - mean[k]) / std[k] } else { 0.0 })
+                .map(|k| {
+                    if std[k] > 1e-12 {
+                        (r[k] - mean[k]) / std[k]
+                    } else {
+                        0.0
+                    }
+                })
                 .collect()
         })
         .collect()
@@ -178,7 +190,11 @@ fn zscore_columns(rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
 
 /// SSM correlation of two descriptor sets over the same segments, with the Mantel test.
 /// `None` with fewer than 3 segments.
-pub fn structure_score(music: &[Vec<f64>], motion: &[Vec<f64>], seed: u64) -> Option<StructureScore> {
+pub fn structure_score(
+    music: &[Vec<f64>],
+    motion: &[Vec<f64>],
+    seed: u64,
+) -> Option<StructureScore> {
     let s = music.len().min(motion.len());
     if s < 3 {
         return None;
@@ -216,7 +232,9 @@ mod tests {
     fn mantel_finds_shared_structure_and_not_unrelated_one() {
         // Two descriptor sets that repeat in the same A B A B C pattern, and one that does
         // not follow it.
-        let pattern = [0.0, 3.0, 0.1, 2.9, -2.0, 0.05, 3.1, -2.1, 0.0, 3.0, 0.1, -1.9];
+        let pattern = [
+            0.0, 3.0, 0.1, 2.9, -2.0, 0.05, 3.1, -2.1, 0.0, 3.0, 0.1, -1.9,
+        ];
         let music: Vec<Vec<f64>> = pattern.iter().map(|&v| vec![v, 2.0 * v + 1.0]).collect();
         let dance: Vec<Vec<f64>> = pattern.iter().map(|&v| vec![-v, v * 0.5, 7.0]).collect();
         let same = structure_score(&music, &dance, 1).unwrap();

@@ -190,20 +190,22 @@ pub fn assemble(
     for len in WINDOW_UNITS {
         // Every unit of a window gets the same share of a music segment's beats, so
         // units of very different tempi cannot share a window.
-        paths.extend(enumerate(&links, &style, &usable, len).into_iter().filter(|p| {
-            let (lo, hi) = p.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &u| {
-                (lo.min(seconds(u)), hi.max(seconds(u)))
-            });
-            hi <= MAX_TEMPO_RATIO * lo
-        }));
+        paths.extend(
+            enumerate(&links, &style, &usable, len)
+                .into_iter()
+                .filter(|p| {
+                    let (lo, hi) = p.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &u| {
+                        (lo.min(seconds(u)), hi.max(seconds(u)))
+                    });
+                    hi <= MAX_TEMPO_RATIO * lo
+                }),
+        );
     }
     let mut windows: Vec<WindowBuilt> = paths
         .par_iter()
         .map(|path| {
-            let via: Vec<FloorAlignment> = path
-                .windows(2)
-                .map(|w| alignment[&(w[0], w[1])])
-                .collect();
+            let via: Vec<FloorAlignment> =
+                path.windows(2).map(|w| alignment[&(w[0], w[1])]).collect();
             let (pts, duration_s) = window_points(path, &via, units, clips, &points);
             let features = features_with_map(&pts, &body, FEATURE_RATE_HZ)?;
             let first = style[path[0]];

@@ -138,7 +138,11 @@ fn transition_edges(nodes: &[NodeInput], params: &GraphParams) -> Vec<BuiltEdge>
                 .filter(|(_, b)| !is_natural(a, b) && b.start_window.len() == a.end_window.len())
                 .filter_map(|(j, b)| {
                     let (alignment, cost) = align_point_clouds(&a.end_window, &b.start_window);
-                    let limit = if b.group == a.group { max_cost } else { max_other };
+                    let limit = if b.group == a.group {
+                        max_cost
+                    } else {
+                        max_other
+                    };
                     (cost <= limit).then_some(BuiltEdge {
                         from: i,
                         to: j,

@@ -40,7 +40,10 @@ impl Unit {
     /// Clip frames the unit spans, from its first beat to its last.
     pub fn span(&self) -> (f64, f64) {
         (
-            *self.beat_frames.first().unwrap_or(&(self.start_frame as f64)),
+            *self
+                .beat_frames
+                .first()
+                .unwrap_or(&(self.start_frame as f64)),
             *self.beat_frames.last().unwrap_or(&(self.end_frame as f64)),
         )
     }

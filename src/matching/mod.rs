@@ -19,10 +19,10 @@ pub mod space;
 pub mod ssm;
 
 pub use beam::{beam_search, beam_search_with, BeamOptions, Candidate, StepCost};
-pub use song::{match_song, song_graph, SongFilter, SongGraph, SongMatch, SongMusic};
 pub use correlation::{learn, CorrelationModel, ExamplePair, FeaturePair, PairKind};
 pub use default_model::default_model;
 pub use normalize::FeatureStats;
+pub use song::{match_song, song_graph, SongFilter, SongGraph, SongMatch, SongMusic};
 pub use space::{MotionSpace, DEFAULT_CACHE_BYTES};
 pub use ssm::{ssm, ssm_correlation, ssm_difference};
 
@@ -259,7 +259,11 @@ fn diversity(paths: &[&[usize]]) -> f64 {
     for i in 0..paths.len() {
         for j in 0..i {
             let s = paths[i].len().max(1);
-            let differ = paths[i].iter().zip(paths[j]).filter(|(a, b)| a != b).count();
+            let differ = paths[i]
+                .iter()
+                .zip(paths[j])
+                .filter(|(a, b)| a != b)
+                .count();
             total += differ as f64 / s as f64;
             pairs += 1;
         }

@@ -116,10 +116,12 @@ pub fn song_graph(
         .iter()
         .map(|n| {
             let share = filter.segment_s / n.units.len().max(1) as f64;
-            n.units.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &u| {
-                let s = graph.unit_seconds(u) / share;
-                (lo.min(s), hi.max(s))
-            })
+            n.units
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(lo, hi), &u| {
+                    let s = graph.unit_seconds(u) / share;
+                    (lo.min(s), hi.max(s))
+                })
         })
         .collect();
     // Double time (a window of more than 16 motion beats on a 16-beat segment) puts
@@ -170,11 +172,10 @@ pub fn song_graph(
         .iter()
         .zip(&speeds)
         .map(|(&g, &s)| {
-            let f: [f64; FEATURE_COUNT] = graph.nodes[g]
-                .features
-                .as_slice()
-                .try_into()
-                .map_err(|_| MatchError::InvalidGraph(format!("node {g} has not 37 features")))?;
+            let f: [f64; FEATURE_COUNT] =
+                graph.nodes[g].features.as_slice().try_into().map_err(|_| {
+                    MatchError::InvalidGraph(format!("node {g} has not 37 features"))
+                })?;
             Ok(rendered_at(&f, s).to_vec())
         })
         .collect::<Result<_, MatchError>>()?;

@@ -142,7 +142,11 @@ mod tests {
         assert_eq!(a.len(), 20, "{a:?}");
         for (k, acc) in a.iter().enumerate() {
             assert!((acc.frame - (15.0 + 30.0 * k as f64)).abs() < 1e-6);
-            assert!(acc.weight > 0.8, "a deep dip weighs close to 1: {}", acc.weight);
+            assert!(
+                acc.weight > 0.8,
+                "a deep dip weighs close to 1: {}",
+                acc.weight
+            );
         }
         // Frames before `first` have no accent.
         assert_eq!(accents(&e, fps, 100).len(), 17);

@@ -120,7 +120,15 @@ pub fn analyze(clip: &Clip, opts: &AnalysisOptions) -> Result<MotionAnalysis, Mo
     let body = BodyMap::find(&clip.skeleton)?;
     let units = unit_m(clip)?;
     let points = clip_points_m(clip, units.unit_m);
-    analyze_points(clip, &points, &body, fps, units.unit_m, units.height_m, opts)
+    analyze_points(
+        clip,
+        &points,
+        &body,
+        fps,
+        units.unit_m,
+        units.height_m,
+        opts,
+    )
 }
 
 /// [`analyze`] on joint positions already computed (body-normalised metres).
@@ -148,7 +156,9 @@ pub fn analyze_points(
     let jerk_p95 = {
         let mut v: Vec<f64> = jerk.iter().skip(opts.trim_start).copied().collect();
         v.sort_by(f64::total_cmp);
-        v.get(((v.len().max(1) - 1) as f64 * 0.95) as usize).copied().unwrap_or(0.0)
+        v.get(((v.len().max(1) - 1) as f64 * 0.95) as usize)
+            .copied()
+            .unwrap_or(0.0)
     };
     let mut jerky_units = Vec::new();
     let bpu = opts.beats_per_unit;
@@ -200,7 +210,10 @@ fn jerk_30hz(points: &[Vec<DVec3>], joints: usize, fps: f64) -> Vec<f64> {
     let rel = |t: usize, j: usize| points[t][j] - points[t][0];
     for t in 3 * k..n {
         out[t] = (0..joints)
-            .map(|j| (rel(t, j) - 3.0 * rel(t - k, j) + 3.0 * rel(t - 2 * k, j) - rel(t - 3 * k, j)).length())
+            .map(|j| {
+                (rel(t, j) - 3.0 * rel(t - k, j) + 3.0 * rel(t - 2 * k, j) - rel(t - 3 * k, j))
+                    .length()
+            })
             .sum::<f64>()
             / (dt * dt * dt);
     }
@@ -288,6 +301,14 @@ pub fn repair_and_analyze(
     if !repairs.is_empty() || locked.adjusted_frames > 0 {
         points = clip_points_m(clip, units.unit_m);
     }
-    let analysis = analyze_points(clip, &points, &body, fps, units.unit_m, units.height_m, opts)?;
+    let analysis = analyze_points(
+        clip,
+        &points,
+        &body,
+        fps,
+        units.unit_m,
+        units.height_m,
+        opts,
+    )?;
     Ok((analysis, repairs))
 }

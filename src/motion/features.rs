@@ -323,9 +323,16 @@ pub fn features_with_map(
 /// postural features and the step count do not change. `exponent(i)` is that power.
 pub fn speed_exponent(index: usize) -> i32 {
     match NAMES[index] {
-        "velocity_mean" | "velocity_range" | "direction_change_mean"
-        | "direction_change_range" | "density" | "density_range" => 1,
-        "velocity_var" | "direction_change_var" | "density_var" | "acceleration_mean"
+        "velocity_mean"
+        | "velocity_range"
+        | "direction_change_mean"
+        | "direction_change_range"
+        | "density"
+        | "density_range" => 1,
+        "velocity_var"
+        | "direction_change_var"
+        | "density_var"
+        | "acceleration_mean"
         | "acceleration_range" => 2,
         "acceleration_var" => 4,
         _ => 0,

@@ -459,8 +459,8 @@ mod tests {
     }
 
     #[test]
-    fn shifts_ease_to_zero_and_hold_the_mean() {
-        // A foot sliding 1 cm per frame on the ground for 20 frames, lifted around it.
+    fn shifts_slow_the_foot_to_a_creep_about_its_mean_and_ease_to_zero() {
+        // A foot sliding 1 cm per frame (0.3 m/s) on the ground for 20 frames, lifted around it.
         let ankles: Vec<DVec3> = (0..40)
             .map(|i| {
                 let y = if (10..30).contains(&i) { 0.05 } else { 0.5 };
@@ -471,13 +471,28 @@ mod tests {
         let iv = contacts(&ankles, 0.05, 30.0, &opts);
         assert_eq!(iv, vec![(10, 29)]);
         let s = shifts(&ankles, &iv, 30.0, &opts);
+        // In contact the foot keeps its own movement about the mean (0.195), shrunk so
+        // that it creeps at `creep_m_s` instead of sliding at 0.3 m/s.
+        let keep = opts.creep_m_s / 0.3;
+        let planted = |f: usize| 0.195 + (ankles[f].x - 0.195) * keep;
         for f in 10..30 {
-            assert!((ankles[f].x + s[f].x - 0.195).abs() < 1e-12);
+            assert!(
+                (ankles[f].x + s[f].x - planted(f)).abs() < 1e-12,
+                "frame {f}"
+            );
+        }
+        for f in 10..29 {
+            let v = (ankles[f + 1].x + s[f + 1].x - ankles[f].x - s[f].x) * 30.0;
+            assert!(v <= opts.creep_m_s + 1e-9, "frame {f}: {v} m/s");
         }
         assert_eq!(s[0], DVec3::ZERO);
         assert_eq!(s[39], DVec3::ZERO);
-        // On the ramps the pull weight `shift / (lock − ankle)` rises from 0 to 1.
-        let w = |f: usize| s[f].x / (0.195 - ankles[f].x);
+        // On the ramps the pull weight `shift / (goal − ankle)` rises from 0 to 1, the
+        // goal being where the contact starts (or ends).
+        let w = |f: usize| {
+            let goal = if f < 10 { planted(10) } else { planted(29) };
+            s[f].x / (goal - ankles[f].x)
+        };
         for f in 5..9 {
             assert!(w(f) > 0.0 && w(f) < w(f + 1) && w(f + 1) < 1.0, "frame {f}");
         }

@@ -3,7 +3,10 @@
 //! Optical mocap sometimes swaps or loses markers for a frame or two: a limb jumps away
 //! and back. Played in a dance, that is a visible pop. A glitch shows as a spike of the
 //! summed root-relative joint acceleration
-//! `A(t) = Σ_j ‖r_j(t+1) − 2·r_j(t) + r_j(t−1)‖`, `r_j = p_j − p_root`,
+//! `A(t) = Σ_j ‖r_j(t+1) − 2·r_j(t) + r_j(t−1)‖`, `r_j = p_j − p_root`, summed over the
+//! body's 16 key points (pelvis, chest, neck, head, shoulders, elbows, wrists, knees,
+//! ankles, toes: `BodyMap::key_points`) rather than every joint, so that a skeleton with
+//! many spine, finger or face joints (43 in the DAZ rigs) does not dilute a limb's jump,
 //! far above the clip's own 95th percentile, over a short stretch of frames; real dance
 //! accelerations spread over many frames and stay within a few times that percentile.
 //! A glitch is repaired by interpolating every joint's local transform (rotations by slerp,
@@ -33,13 +36,14 @@ pub struct Repair {
 }
 
 /// Summed root-relative acceleration per frame (entries 0 and n−1 are 0).
-fn relative_acceleration(points: &[Vec<DVec3>], joints: usize) -> Vec<f64> {
+fn relative_acceleration(points: &[Vec<DVec3>], joints: &[usize]) -> Vec<f64> {
     let n = points.len();
     let mut a = vec![0.0; n];
     for t in 1..n.saturating_sub(1) {
         let (p0, p1, p2) = (&points[t - 1], &points[t], &points[t + 1]);
-        a[t] = (0..joints)
-            .map(|j| {
+        a[t] = joints
+            .iter()
+            .map(|&j| {
                 let r0 = p0[j] - p0[0];
                 let r1 = p1[j] - p1[0];
                 let r2 = p2[j] - p2[0];
@@ -58,8 +62,9 @@ fn percentile(mut v: Vec<f64>, q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-/// Stretches of frames (inclusive) that hold a glitch, from frame `first` on.
-pub fn detect(points: &[Vec<DVec3>], joints: usize, fps: f64, first: usize) -> Vec<Repair> {
+/// Stretches of frames (inclusive) that hold a glitch, from frame `first` on; `A(t)` sums
+/// the points `joints` of each frame.
+pub fn detect(points: &[Vec<DVec3>], joints: &[usize], fps: f64, first: usize) -> Vec<Repair> {
     let a = relative_acceleration(points, joints);
     let n = a.len();
     if n < 5 || first + 3 >= n {
@@ -181,8 +186,11 @@ pub fn repair_clip(
     unit_m: f64,
 ) -> Vec<Repair> {
     let fps = clip.fps();
-    let joints = clip.skeleton.joints.len();
-    let mut found = detect(points, joints, fps, first);
+    let joints: Vec<usize> = match super::body::BodyMap::find(&clip.skeleton) {
+        Ok(body) => body.key_points().to_vec(),
+        Err(_) => (0..clip.skeleton.joints.len()).collect(),
+    };
+    let mut found = detect(points, &joints, fps, first);
     for &(s, e) in known {
         if !found.iter().any(|r| r.start <= e && r.end >= s) {
             found.push(Repair {
@@ -193,12 +201,17 @@ pub fn repair_clip(
         }
     }
     found.sort_by_key(|r| r.start);
+    // Detected stretches are widened by `MARGIN_S` each side: the frames next to a jump are
+    // often shaken too, and where the pose jumps and stays (a step, as in CMU 60_15 at
+    // frame 733, rather than a jump and back) the curve needs room to spread the step.
+    let margin_frames = (MARGIN_S * fps).round() as usize;
     for r in &found {
-        repair(clip, r.start, r.end);
+        let margin = if r.peak_ratio > 0.0 { margin_frames } else { 0 };
+        repair(clip, r.start.saturating_sub(margin).max(1), r.end + margin);
     }
     // A repair can leave a smaller step at its edges: look again, a few times.
     for _ in 0..REPASSES {
-        let again = detect(&super::fk::clip_points_m(clip, unit_m), joints, fps, first);
+        let again = detect(&super::fk::clip_points_m(clip, unit_m), &joints, fps, first);
         if again.is_empty() {
             break;
         }
@@ -210,6 +223,9 @@ pub fn repair_clip(
     found.sort_by_key(|r| (r.start, r.end));
     found
 }
+
+/// Time added on each side of a detected glitch before it is repaired, s.
+const MARGIN_S: f64 = 0.1;
 
 /// Detection passes after the first repair.
 const REPASSES: usize = 2;
@@ -234,10 +250,10 @@ mod tests {
             ]
         };
         let clean = track(600, smooth);
-        assert!(detect(&clean, 3, fps, 0).is_empty());
+        assert!(detect(&clean, &[0, 1, 2], fps, 0).is_empty());
         let mut bad = clean.clone();
         bad[300][1].y += 0.4; // the arm jumps for one frame
-        let found = detect(&bad, 3, fps, 0);
+        let found = detect(&bad, &[0, 1, 2], fps, 0);
         assert_eq!(found.len(), 1, "{found:?}");
         assert!(found[0].start <= 300 && found[0].end >= 300 && found[0].end - found[0].start <= 2);
         assert!(found[0].peak_ratio > SPIKE_RATIO);
@@ -245,7 +261,7 @@ mod tests {
         let mut bad2 = clean.clone();
         bad2[200][2].x += 0.3;
         bad2[201][2].x += 0.3;
-        let found = detect(&bad2, 3, fps, 0);
+        let found = detect(&bad2, &[0, 1, 2], fps, 0);
         assert_eq!(found.len(), 1, "{found:?}");
         assert!(found[0].start <= 200 && found[0].end >= 201 && found[0].end - found[0].start <= 3);
     }

@@ -342,11 +342,12 @@ async fn windows_of(
 /// Load a library (skeleton, clips, graph) for generation.
 pub async fn load_library(pool: &SqlitePool, name: &str) -> Result<Library, StoreError> {
     let mut conn = pool.acquire().await?;
-    let row = sqlx::query("SELECT id, version, height_m, graph_format FROM libraries WHERE name = ?")
-        .bind(name)
-        .fetch_optional(&mut *conn)
-        .await?
-        .ok_or_else(|| StoreError::NoSuchLibrary(name.into()))?;
+    let row =
+        sqlx::query("SELECT id, version, height_m, graph_format FROM libraries WHERE name = ?")
+            .bind(name)
+            .fetch_optional(&mut *conn)
+            .await?
+            .ok_or_else(|| StoreError::NoSuchLibrary(name.into()))?;
     let (id, version): (i64, i64) = (row.get(0), row.get(1));
     let height_m: Option<f64> = row.get(2);
     if row.get::<i64, _>(3) != GRAPH_FORMAT {

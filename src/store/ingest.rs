@@ -299,11 +299,13 @@ fn prepare(
                     }
                 })?;
             let known: Vec<(usize, usize)> = s.meta.avoid.iter().map(|r| (r[0], r[1])).collect();
-            let (analysis, repairs) = analyse_clip(&mut clip, s.meta.trim_start, &known, unit_m, height_m)
-                .map_err(|source| IngestError::Motion {
-                    name: s.name.clone(),
-                    source,
-                })?;
+            let (analysis, repairs) =
+                analyse_clip(&mut clip, s.meta.trim_start, &known, unit_m, height_m).map_err(
+                    |source| IngestError::Motion {
+                        name: s.name.clone(),
+                        source,
+                    },
+                )?;
             Ok(Prepared {
                 name: s.name,
                 hash,
@@ -424,10 +426,11 @@ pub async fn reanalyse_library(
 ) -> Result<(), IngestError> {
     let mut tx = pool.begin().await?;
     let (skeleton, unit_m) = super::graph::skeleton_of(&mut tx, library_id).await?;
-    let height_m: f64 = sqlx::query_scalar("SELECT COALESCE(height_m, 0) FROM libraries WHERE id = ?")
-        .bind(library_id)
-        .fetch_one(&mut *tx)
-        .await?;
+    let height_m: f64 =
+        sqlx::query_scalar("SELECT COALESCE(height_m, 0) FROM libraries WHERE id = ?")
+            .bind(library_id)
+            .fetch_one(&mut *tx)
+            .await?;
     let clips = super::graph::clips_of(&mut tx, library_id).await?;
     let meta: Vec<(i64, String)> =
         sqlx::query("SELECT trim_start, avoid_json FROM clips WHERE library_id = ? ORDER BY id")

@@ -252,7 +252,10 @@ mod tests {
         };
         for strong in [0, 1] {
             let (on_strong, on_weak) = pinned_parity(strong);
-            assert!(on_strong >= 3 && on_strong > on_weak, "{strong}: {on_strong} vs {on_weak}");
+            assert!(
+                on_strong >= 3 && on_strong > on_weak,
+                "{strong}: {on_strong} vs {on_weak}"
+            );
         }
     }
 }

@@ -8,11 +8,11 @@
 use serde::Serialize;
 
 use super::align::{align, BeatGrid};
-use crate::motion::footlock::{lock_feet_near, FootLockOptions};
 use super::pose::{blend_weight, Pose};
 use super::timewarp::{Knot, SpeedLimits, Warp};
 use crate::graph::{FloorAlignment, MotionGraph};
 use crate::motion::fk::FkPlan;
+use crate::motion::footlock::{lock_feet_near, FootLockOptions};
 use crate::motion::{Skeleton, StoredClip};
 
 /// One window of the dance as matching chose it, on one music segment.
@@ -373,7 +373,10 @@ pub fn synthesize(
         let mut pose = pose_of(r, t);
         // Inside the blend into run r (it may start on the seam) or into run r + 1 (it may
         // end on that seam).
-        for (into, b) in [(r, blends[r]), (r + 1, blends.get(r + 1).copied().unwrap_or(blends[0]))] {
+        for (into, b) in [
+            (r, blends[r]),
+            (r + 1, blends.get(r + 1).copied().unwrap_or(blends[0])),
+        ] {
             if into == 0 || into >= runs.len() || !(t > b.from && t < b.to) {
                 continue;
             }
@@ -408,7 +411,14 @@ pub fn synthesize(
                 (a, ((b.to * fps).ceil().max(0.0)) as usize)
             })
             .collect();
-        lock_feet_near(src.skeleton, src.real_unit_m, fps, &mut values, fl, Some(&near));
+        lock_feet_near(
+            src.skeleton,
+            src.real_unit_m,
+            fps,
+            &mut values,
+            fl,
+            Some(&near),
+        );
     }
     let placements = placements(src, segments, &slots, &runs, duration_s);
     Ok(Dance {

@@ -9,10 +9,10 @@ pub mod json_out;
 pub mod pose;
 pub mod timewarp;
 
+pub use crate::motion::footlock::{lock_feet, two_bone_ik, FootLockOptions, FootLockReport};
 pub use bvh_out::write_bvh;
 pub use compose::{
     synthesize, Dance, DanceSegment, Placement, Source, SynthesisError, SynthesisOptions,
     WarpReport,
 };
 pub use timewarp::{Knot, SpeedLimits, Warp};
-pub use crate::motion::footlock::{lock_feet, two_bone_ik, FootLockOptions, FootLockReport};

@@ -91,4 +91,3 @@ impl Pose {
 }
 
 pub use crate::motion::ease::blend_weight;
-

@@ -186,7 +186,10 @@ impl Warp {
     }
 
     pub fn end(&self) -> (f64, f64) {
-        (*self.t.last().expect("knots"), *self.f.last().expect("knots"))
+        (
+            *self.t.last().expect("knots"),
+            *self.f.last().expect("knots"),
+        )
     }
 
     /// Clip frame shown at music time `t`; outside the knots the end tangent goes on.
@@ -257,10 +260,16 @@ mod tests {
             assert!(f > prev, "monotone at {t}");
             let r = w.rate_at(t);
             // C¹: the rate moves little between neighbouring instants, also across knots.
-            assert!((r - prev_rate).abs() < 1.0, "rate jumps at {t}: {prev_rate} -> {r}");
+            assert!(
+                (r - prev_rate).abs() < 1.0,
+                "rate jumps at {t}: {prev_rate} -> {r}"
+            );
             // The numeric derivative agrees with rate_at.
             assert!(((f - prev) / 0.001 - r).abs() < 0.5);
-            assert!(r >= 0.67 * 60.0 - 1e-6 && r <= 1.5 * 60.0 + 1e-6, "{r} at {t}");
+            assert!(
+                r >= 0.67 * 60.0 - 1e-6 && r <= 1.5 * 60.0 + 1e-6,
+                "{r} at {t}"
+            );
             prev = f;
             prev_rate = r;
         }

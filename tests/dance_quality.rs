@@ -1,0 +1,361 @@
+//! What a viewer sees, measured on real dances from the bundled library and real music:
+//! accents on the beat (also at half time and after the post-passes), every style in
+//! play, no glitches, and features that follow the playback speed.
+
+mod common;
+
+use std::sync::OnceLock;
+
+use dancegraph::evaluation::{self, Evaluation};
+use dancegraph::generate::{self, GenerateOptions, Strategy};
+use dancegraph::motion::accents::summed_speed;
+use dancegraph::motion::{self, fk, Clip};
+use dancegraph::store::{self, Library};
+use dancegraph::synthesis::align::{align, BeatGrid};
+use dancegraph::synthesis::SpeedLimits;
+
+/// The bundled library, ingested once per test binary.
+fn library() -> &'static Library {
+    static LIB: OnceLock<Library> = OnceLock::new();
+    LIB.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap().keep();
+        let db = common::seeded_database(&dir);
+        let url = common::sqlite_url(&db);
+        std::thread::spawn(move || {
+            tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+                .unwrap()
+                .block_on(async {
+                    let pool = store::open(&url).await.unwrap();
+                    store::load_library(&pool, "default").await.unwrap()
+                })
+        })
+        .join()
+        .unwrap()
+    })
+}
+
+fn music(name: &str) -> (Vec<u8>, dancegraph::music::MusicAnalysis, Vec<f32>) {
+    let bytes = std::fs::read(common::fixture(name)).unwrap();
+    let y = dancegraph::music::decode_mono(&bytes, &Default::default()).unwrap();
+    let m = dancegraph::music::analyze_samples(&y).unwrap();
+    (bytes, m, y)
+}
+
+fn dance(bytes: &[u8], opts: &GenerateOptions) -> (Clip, serde_json::Value) {
+    let g = generate::generate(library(), bytes, opts, &mut |_, _| true).unwrap();
+    let clip = motion::parse_bvh(g.bvh.as_bytes()).unwrap();
+    (clip, serde_json::from_str(&g.report).unwrap())
+}
+
+fn evaluate(m: &dancegraph::music::MusicAnalysis, y: &[f32], clip: &Clip) -> Evaluation {
+    evaluation::evaluate(m, Some(y), clip, &[]).unwrap()
+}
+
+/// At its own tempo, the warp pins a clip's accents (its AIST++ motion beats: the strict
+/// speed minima within ±1/6 s) to the beats: the BAS of the minima against the pinned
+/// frames exceeds its chance level by at least 0.25 for every clip in the graph, and is
+/// at least 0.7 for the median clip.
+#[test]
+fn every_clip_in_the_graph_has_its_accents_on_the_beats_it_is_warped_with() {
+    let lib = library();
+    let in_graph: std::collections::BTreeSet<usize> = lib
+        .graph
+        .nodes
+        .iter()
+        .flat_map(|n| n.units.iter().map(|&u| lib.graph.units[u].clip))
+        .collect();
+    let mut scores: Vec<(f64, f64, String)> = Vec::new();
+    for &c in &in_graph {
+        let clip = &lib.clips[c];
+        // The clip's stretch of units, played as one run on a steady beat of its own tempo.
+        let units: Vec<_> = lib.graph.units.iter().filter(|u| u.clip == c).collect();
+        let (c0, c1) = (
+            units
+                .iter()
+                .map(|u| u.span().0)
+                .fold(f64::INFINITY, f64::min),
+            units.iter().map(|u| u.span().1).fold(0.0, f64::max),
+        );
+        let beats = clip
+            .beat_frames
+            .iter()
+            .filter(|&&b| b >= c0 - 1e-9 && b <= c1 + 1e-9)
+            .count();
+        let times: Vec<f64> = (0..beats)
+            .map(|i| (c0 + (c1 - c0) * i as f64 / (beats - 1) as f64) / clip.fps)
+            .collect();
+        let strengths = vec![1.0; times.len()];
+        let knots = align(
+            BeatGrid {
+                times: &times,
+                strengths: &strengths,
+            },
+            c0,
+            c1,
+            &clip.accents,
+            clip.fps,
+            SpeedLimits::default(),
+        );
+        let warped: Vec<f64> = knots.iter().map(|k| k.frame / clip.fps).collect();
+        // The clip's own speed minima, found afresh from its frames.
+        let frames = Clip {
+            skeleton: lib.skeleton.clone(),
+            frame_time: 1.0 / clip.fps,
+            values: clip.values.clone(),
+        };
+        let pts = fk::clip_positions_m(&frames, lib.unit_m);
+        let e = summed_speed(&pts, lib.skeleton.joints.len(), clip.fps);
+        let minima: Vec<f64> = evaluation::motion_beats_aist(&e, clip.fps)
+            .into_iter()
+            .filter(|t| *t > c0 / clip.fps && *t < c1 / clip.fps)
+            .collect();
+        let bas = evaluation::bas_aist(&minima, &warped);
+        // Chance: the same beats at 24 phases of the beat cycle (`BeatScores`), on the
+        // clip's stretch of frames.
+        let (f0, f1) = (c0.ceil() as usize, (c1.floor() as usize).min(e.len() - 1));
+        let rel: Vec<f64> = warped.iter().map(|t| t - f0 as f64 / clip.fps).collect();
+        let chance = evaluation::BeatScores::compute(&e[f0..=f1], clip.fps, &rel).bas_aist_chance;
+        scores.push((bas, chance, clip.name.clone()));
+    }
+    // Every clip's accents sit on its warp beats well above chance (the excess a dance
+    // must reach on every track) ...
+    for (bas, chance, name) in &scores {
+        assert!(
+            bas - chance >= 0.25,
+            "clip {name}: {bas:.3} against a chance of {chance:.3}"
+        );
+    }
+    // ... and the typical clip reaches 0.7. (Not every clip does: a dancer's accents
+    // between the beats, as in 55_02, have no warp beat to land on; docs/synthesis.md.)
+    let mut bas: Vec<f64> = scores.iter().map(|s| s.0).collect();
+    bas.sort_by(f64::total_cmp);
+    assert!(
+        bas[bas.len() / 2] >= 0.7,
+        "median {:.3}",
+        bas[bas.len() / 2]
+    );
+}
+
+/// The metric itself, on real data: a real dance on a real song's beats scores well above
+/// chance; the same dance half a beat late scores no better than chance.
+#[test]
+fn a_dance_on_the_beat_scores_high_and_half_a_beat_late_at_chance() {
+    let (bytes, m, y) = music("race1-jt_0-30s.ogg");
+    let (clip, _) = dance(&bytes, &GenerateOptions::default());
+    let on = evaluate(&m, &y, &clip);
+    assert!(on.beats.bas_aist_excess > 0.3, "{:?}", on.beats);
+    assert!(on.beats.phase_concentration > 0.5, "{:?}", on.beats);
+    // Delay the whole dance by half the median beat period.
+    let mut p: Vec<f64> = m.beats_s.windows(2).map(|w| w[1] - w[0]).collect();
+    p.sort_by(f64::total_cmp);
+    let shift = (0.5 * p[p.len() / 2] / clip.frame_time).round() as usize;
+    let cc = clip.channel_count();
+    let mut late = clip.clone();
+    let mut values = clip.values[..cc].repeat(shift);
+    values.extend_from_slice(&clip.values[..clip.values.len() - shift * cc]);
+    late.values = values;
+    let off = evaluate(&m, &y, &late);
+    assert!(
+        off.beats.bas_aist <= off.beats.bas_aist_chance + 0.02,
+        "half a beat late: {:?}",
+        off.beats
+    );
+}
+
+/// A fast song (144 BPM) is danced at half time, with its accents still on beats.
+#[test]
+fn a_fast_song_is_danced_at_half_time_on_the_beat() {
+    let (bytes, m, y) = music("music/mirror_30s.ogg");
+    assert!(m.tempo_bpm > 130.0, "{}", m.tempo_bpm);
+    for strategy in [Strategy::Matched, Strategy::Random] {
+        let (clip, report) = dance(
+            &bytes,
+            &GenerateOptions {
+                strategy,
+                ..Default::default()
+            },
+        );
+        let lib = library();
+        let half = report["segments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| {
+                lib.graph.nodes[s["node"].as_u64().unwrap() as usize]
+                    .units
+                    .len()
+                    == 2
+            })
+            .count();
+        assert!(half >= 1, "{strategy:?}: no half-time window");
+        let e = evaluate(&m, &y, &clip);
+        assert!(
+            e.beats.bas_aist_excess > 0.25,
+            "{strategy:?}: {:?}",
+            e.beats
+        );
+    }
+}
+
+/// Foot locking (at the seams) and blending do not move the accents off the beat.
+#[test]
+fn post_passes_keep_the_beat() {
+    let (bytes, m, y) = music("race1-jt_0-30s.ogg");
+    let lib = library();
+    let opts = GenerateOptions::default();
+    let score = |passes: &dancegraph::synthesis::SynthesisOptions| {
+        let g = generate::generate_with(lib, &bytes, &opts, passes, &mut |_, _| true).unwrap();
+        evaluate(&m, &y, &motion::parse_bvh(g.bvh.as_bytes()).unwrap())
+    };
+    let all = score(&Default::default());
+    let no_lock = score(&dancegraph::synthesis::SynthesisOptions {
+        foot_lock: None,
+        ..Default::default()
+    });
+    let none = score(&dancegraph::synthesis::SynthesisOptions {
+        foot_lock: None,
+        blend_s: 0.0,
+        ..Default::default()
+    });
+    assert!(
+        all.beats.bas_aist >= no_lock.beats.bas_aist - 0.03,
+        "foot locking: {:.3} -> {:.3}",
+        no_lock.beats.bas_aist,
+        all.beats.bas_aist
+    );
+    assert!(
+        no_lock.beats.bas_aist >= none.beats.bas_aist - 0.03,
+        "blending: {:.3} -> {:.3}",
+        none.beats.bas_aist,
+        no_lock.beats.bas_aist
+    );
+    assert!(all.foot_skating.ratio <= no_lock.foot_skating.ratio);
+    // With blends there is no pop at the seams.
+    assert!(all.jerk_ratio < 5.0, "jerk ratio {}", all.jerk_ratio);
+}
+
+/// Every style of the bundled library is in the graph, and a style asked for is the only
+/// one danced.
+#[test]
+fn every_style_is_in_play_and_a_style_restricts_the_dance() {
+    let lib = library();
+    let per_style = store::graph::nodes_per_style(&lib.graph);
+    for style in ["modern", "salsa", "lambada", "charleston"] {
+        assert!(
+            per_style.get(style).copied().unwrap_or(0) > 0,
+            "{per_style:?}"
+        );
+    }
+    let (bytes, _, _) = music("race1-jt_0-30s.ogg");
+    for style in ["modern", "charleston"] {
+        let (_, report) = dance(
+            &bytes,
+            &GenerateOptions {
+                style: Some(style.into()),
+                ..Default::default()
+            },
+        );
+        for s in report["segments"].as_array().unwrap() {
+            assert_eq!(s["style"], style, "{s}");
+            for c in s["clips"].as_array().unwrap() {
+                let clip = lib
+                    .clips
+                    .iter()
+                    .find(|k| k.name == c.as_str().unwrap())
+                    .unwrap();
+                assert_eq!(clip.style.as_deref(), Some(style));
+            }
+        }
+    }
+    let err = generate::generate(
+        lib,
+        &bytes,
+        &GenerateOptions {
+            style: Some("tango".into()),
+            ..Default::default()
+        },
+        &mut |_, _| true,
+    )
+    .unwrap_err();
+    assert_eq!(err.code(), "unknown_style");
+}
+
+/// A marker swap in CMU 60_15 (frames ~732-733, the left leg for one frame) is repaired
+/// at ingest: the clip has no jerk spike there any more.
+#[test]
+fn the_known_pose_jump_of_60_15_is_repaired() {
+    let lib = library();
+    let clip = lib.clips.iter().find(|c| c.name == "60_15").unwrap();
+    let frames = Clip {
+        skeleton: lib.skeleton.clone(),
+        frame_time: 1.0 / clip.fps,
+        values: clip.values.clone(),
+    };
+    let pts = fk::clip_positions_m(&frames, lib.unit_m);
+    // Summed root-relative joint jerk at 30 Hz (every other frame of 60 fps).
+    let rel = |t: usize, j: usize| pts[t][j] - pts[t][0];
+    let jerk: Vec<f64> = (6..pts.len())
+        .step_by(2)
+        .map(|t| {
+            (0..pts[t].len())
+                .map(|j| {
+                    (rel(t, j) - 3.0 * rel(t - 2, j) + 3.0 * rel(t - 4, j) - rel(t - 6, j)).length()
+                })
+                .sum()
+        })
+        .collect();
+    let mut sorted = jerk.clone();
+    sorted.sort_by(f64::total_cmp);
+    let p95 = sorted[(sorted.len() as f64 * 0.95) as usize];
+    let around = jerk[(720 - 6) / 2..(750 - 6) / 2]
+        .iter()
+        .fold(0.0f64, |a, b| a.max(*b));
+    assert!(around < 5.0 * p95, "jerk {around:.3} vs p95 {p95:.3}");
+}
+
+/// Rendered features follow the playback speed as `motion::features::rendered_at` says:
+/// the same motion played 1.25× as fast, measured afresh.
+#[test]
+fn features_as_rendered_follow_the_speed() {
+    let lib = library();
+    let clip = lib.clips.iter().find(|c| c.name == "61_08").unwrap();
+    let frames = Clip {
+        skeleton: lib.skeleton.clone(),
+        frame_time: 1.0 / clip.fps,
+        values: clip.values[..clip.channel_count * 900].to_vec(),
+    };
+    let pts = fk::clip_points_m(&frames, lib.unit_m);
+    let native = motion::segment_features(&pts, &lib.skeleton, clip.fps).unwrap();
+    // 1.25× as fast: the same frames stamped at 1.25 × the frame rate.
+    let fast = motion::segment_features(&pts, &lib.skeleton, clip.fps * 1.25).unwrap();
+    let predicted = motion::features::rendered_at(&native.clone().try_into().unwrap(), 1.25);
+    let names = motion::feature_names();
+    for (i, name) in names.iter().enumerate() {
+        let rel = (fast[i] - predicted[i]).abs() / predicted[i].abs().max(1e-6);
+        let tolerance = if motion::features::speed_exponent(i) == 0 {
+            0.02
+        } else {
+            0.12
+        };
+        if *name == "direction_change_var" {
+            // Not a power law: joints slower than `DIRECTION_MIN_SPEED` have no direction,
+            // and at 1.25× more of them pass the gate, so the variance grows faster than
+            // speed². It must still grow at least as predicted.
+            assert!(
+                fast[i] >= predicted[i],
+                "{name}: measured {} predicted {}",
+                fast[i],
+                predicted[i]
+            );
+        } else if *name != "footsteps" {
+            assert!(
+                rel < tolerance,
+                "{name}: measured {} predicted {}",
+                fast[i],
+                predicted[i]
+            );
+        }
+    }
+}
