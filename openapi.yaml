@@ -89,6 +89,7 @@ paths:
         - $ref: "#/components/parameters/Seed"
         - $ref: "#/components/parameters/Format"
         - $ref: "#/components/parameters/Fps"
+        - $ref: "#/components/parameters/StyleParam"
       requestBody:
         required: true
         content:
@@ -110,6 +111,7 @@ paths:
                 seed: { type: integer, minimum: 0, maximum: 18446744073709551615 }
                 format: { $ref: "#/components/schemas/Format" }
                 fps: { type: number, minimum: 1, maximum: 240 }
+                style: { $ref: "#/components/schemas/Style" }
           audio/*:
             schema: { type: string, contentMediaType: audio/*, minLength: 1 }
           application/octet-stream:
@@ -501,6 +503,11 @@ components:
       name: fps
       in: query
       schema: { type: number, minimum: 1, maximum: 240, default: 30 }
+    StyleParam:
+      name: style
+      in: query
+      description: Raw-body uploads only (multipart sends it as a field).
+      schema: { $ref: "#/components/schemas/Style" }
   responses:
     NotModified:
       description: The stored result is the one the client has.
@@ -539,6 +546,7 @@ components:
         - missing_file
         - invalid_option
         - unknown_option
+        - unknown_style
         - invalid_idempotency_key
         - no_input
         - unauthorized
@@ -631,6 +639,11 @@ components:
         seed: { type: integer, minimum: 0 }
         fps: { type: number }
         format: { $ref: "#/components/schemas/Format" }
+        style:
+          description: The style the dance was restricted to; null for any.
+          oneOf:
+            - { type: "null" }
+            - { type: string }
     Job:
       type: object
       required: [job_id, state, progress, stage, created_at, updated_at]
@@ -684,6 +697,18 @@ components:
         edges: { type: integer, minimum: 0 }
         natural_edges: { type: integer, minimum: 0 }
         transition_edges: { type: integer, minimum: 0 }
+        nodes_per_style:
+          type: object
+          description: Graph nodes (16-beat windows) per style; `mixed` counts windows across styles.
+          additionalProperties: { type: integer, minimum: 0 }
+    Style:
+      type: string
+      pattern: "^[A-Za-z0-9_-]{1,32}$"
+      description: |
+        Restrict the dance to one style of the library (the bundled one has modern, salsa,
+        lambada and charleston); `any` (the default) uses every style. A style the library
+        does not have is refused with 400 `unknown_style`.
+      examples: [any, salsa, modern, lambada, charleston]
     Readiness:
       type: object
       required: [ready, database, writable, library, shutting_down, queue_depth]

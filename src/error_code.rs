@@ -44,6 +44,7 @@ error_codes! {
     MissingFile = ("missing_file", 400, "No file in the upload"),
     InvalidOption = ("invalid_option", 400, "Invalid option value"),
     UnknownOption = ("unknown_option", 400, "Unknown option"),
+    UnknownStyle = ("unknown_style", 400, "The library has no motion of that style"),
     InvalidIdempotencyKey = ("invalid_idempotency_key", 400, "Invalid Idempotency-Key header"),
     NoInput = ("no_input", 400, "Nothing to ingest"),
     Unauthorized = ("unauthorized", 401, "Missing or wrong bearer token"),

@@ -318,3 +318,58 @@ async fn jobs_are_listed_in_pages() {
     assert_eq!(cancelled["total"], 0);
     srv.stop().await;
 }
+
+/// `style` on POST /generate: the dance uses only that style's clips; a style the library
+/// lacks is refused before any job exists; GET /graph says what each style has.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_style_restricts_the_dance_and_an_unknown_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = seeded_database(dir.path());
+    let srv = spawn_real(config(&db, 1, 4)).await;
+    let graph: Value = srv
+        .client
+        .get(srv.url("/graph"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let per_style = graph["nodes_per_style"]
+        .as_object()
+        .expect("nodes_per_style");
+    for style in ["modern", "salsa", "lambada", "charleston"] {
+        assert!(per_style[style].as_u64().unwrap() > 0, "{style} in {graph}");
+    }
+    let total: u64 = per_style.values().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(total, graph["nodes"].as_u64().unwrap());
+
+    let resp = srv.post_music(music_fixture(), &[("style", "tango")]).await;
+    assert_eq!(resp.status(), 400);
+    let problem: Value = resp.json().await.unwrap();
+    assert_eq!(problem["code"], "unknown_style", "{problem}");
+    assert!(
+        problem["detail"].as_str().unwrap().contains("salsa"),
+        "{problem}"
+    );
+
+    let id = srv.submit(music_fixture(), &[("style", "modern")]).await;
+    let job = srv.wait_finished(&id, GEN).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    assert_eq!(job["options"]["style"], "modern");
+    let report: Value = srv
+        .client
+        .get(srv.url(&format!("/jobs/{id}/report")))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let segments = report["segments"].as_array().unwrap();
+    assert!(!segments.is_empty());
+    for s in segments {
+        assert_eq!(s["style"], "modern", "{s}");
+    }
+    srv.stop().await;
+}

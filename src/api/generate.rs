@@ -27,6 +27,7 @@ pub async fn post_generate(
     let idempotency_key = idempotency_key(&headers)?;
     let max = state.settings.max_upload_bytes;
     let upload = read_upload(req, max).await?;
+    check_style(&state, upload.options.style.as_deref())?;
     let options_json = serde_json::to_string(&upload.options).map_err(ApiError::internal)?;
     let (music, music_type) = (upload.music, upload.content_type);
     let submitted = state
@@ -54,6 +55,30 @@ pub async fn post_generate(
             .insert("idempotent-replayed", HeaderValue::from_static("true"));
     }
     Ok(resp)
+}
+
+/// A style the library in service has no motion of is refused now, not by a failed job.
+/// (Without a loaded library the job decides, as it does for everything else.)
+fn check_style(state: &AppState, style: Option<&str>) -> Result<(), ApiError> {
+    let (Some(style), Ok(lib)) = (style, state.library.get()) else {
+        return Ok(());
+    };
+    let styles = crate::store::graph::nodes_per_style(&lib.graph);
+    if styles.contains_key(style) && style != "mixed" {
+        return Ok(());
+    }
+    let known: Vec<&str> = styles
+        .keys()
+        .map(String::as_str)
+        .filter(|s| *s != "mixed")
+        .collect();
+    Err(ApiError::new(
+        ErrorCode::UnknownStyle,
+        format!(
+            "the library has no motion of style `{style}`: it has {}, or `any`",
+            known.join(", ")
+        ),
+    ))
 }
 
 fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
@@ -240,11 +265,19 @@ pub fn parse_options(pairs: &[(String, String)]) -> Result<GenerateOptions, ApiE
                 }
                 opts.fps = fps;
             }
+            "style" => {
+                let ok = (1..=32).contains(&v.len())
+                    && v.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+                if !ok {
+                    return Err(bad_option("style", v, "a style name such as `salsa`, or `any`"));
+                }
+                opts.style = crate::generate::style_option(v);
+            }
             other => {
                 return Err(ApiError::new(
                     ErrorCode::UnknownOption,
                     format!(
-                        "unknown option `{other}`: the options are strategy, seed, format and fps"
+                        "unknown option `{other}`: the options are strategy, seed, format, fps and style"
                     ),
                 ))
             }
@@ -314,18 +347,23 @@ mod tests {
             ("seed", "7"),
             ("format", "json"),
             ("fps", "60"),
+            ("style", "Salsa"),
         ]))
         .expect("valid options");
         assert_eq!(
-            (o.strategy, o.seed, o.format, o.fps),
-            (Strategy::Random, 7, OutputFormat::Json, 60.0)
+            (o.strategy, o.seed, o.format, o.fps, o.style.as_deref()),
+            (Strategy::Random, 7, OutputFormat::Json, 60.0, Some("salsa"))
         );
+        let any = parse_options(&pairs(&[("style", "any")])).unwrap();
+        assert_eq!(any.style, None);
         for bad in [
             ("strategy", "best"),
             ("seed", "-1"),
             ("fps", "0"),
             ("fps", "NaN"),
             ("format", "fbx"),
+            ("style", ""),
+            ("style", "salsa; drop"),
         ] {
             assert_eq!(
                 parse_options(&pairs(&[bad])).unwrap_err().code,

@@ -27,5 +27,6 @@ pub async fn get_graph(State(state): State<AppState>) -> Result<Json<Value>, Api
         "edges": lib.graph.edge_count(),
         "natural_edges": natural,
         "transition_edges": lib.graph.edge_count() - natural,
+        "nodes_per_style": crate::store::graph::nodes_per_style(&lib.graph),
     })))
 }
