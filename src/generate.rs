@@ -12,19 +12,18 @@ pub enum Strategy {
     Random,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum OutputFormat {
-    Bvh,
-    Json,
-}
+pub use crate::output::OutputFormat;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GenerateOptions {
     pub strategy: Strategy,
     pub seed: u64,
     pub fps: f64,
+    /// The format `GET /jobs/{id}/result` answers with by default.
     pub format: OutputFormat,
+    /// Put the dance on this character instead of the library's skeleton.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rig: Option<crate::rig::Rig>,
 }
 
 impl Default for GenerateOptions {
@@ -34,6 +33,7 @@ impl Default for GenerateOptions {
             seed: 0,
             fps: 30.0,
             format: OutputFormat::Bvh,
+            rig: None,
         }
     }
 }
@@ -44,14 +44,22 @@ use crate::music::MusicAnalysis;
 use crate::store::Library;
 use crate::synthesis::{synthesize, DanceSegment, SynthesisOptions};
 
-/// A finished dance, in both output formats, plus the match report.
+/// A finished dance, rendered in each format asked for, plus the match report.
 #[derive(Debug, Clone)]
 pub struct Generated {
-    pub bvh: String,
-    /// The JSON output format (docs/output-formats.md), serialised.
-    pub json: String,
+    /// The files, keyed by format (docs/output-formats.md).
+    pub outputs: Vec<(OutputFormat, Vec<u8>)>,
     /// The match report (`--report`), serialised JSON.
     pub report: String,
+}
+
+impl Generated {
+    pub fn output(&self, format: OutputFormat) -> Option<&[u8]> {
+        self.outputs
+            .iter()
+            .find(|(f, _)| *f == format)
+            .map(|(_, b)| b.as_slice())
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -66,6 +74,8 @@ pub enum GenerateError {
     Match(#[from] crate::matching::MatchError),
     #[error(transparent)]
     Synthesis(#[from] crate::synthesis::SynthesisError),
+    #[error(transparent)]
+    Rig(#[from] crate::rig::RigError),
     #[error("cancelled")]
     Cancelled,
     #[error("internal error: {0}")]
@@ -82,6 +92,7 @@ impl GenerateError {
                 "invalid_option"
             }
             GenerateError::Synthesis(_) => "internal_error",
+            GenerateError::Rig(e) => e.code(),
             GenerateError::EmptyGraph => "empty_library",
             GenerateError::Cancelled => "cancelled",
             GenerateError::Internal(_) => "internal_error",
@@ -234,14 +245,29 @@ pub struct Report {
     pub ssm_correlation: f64,
     pub correlation_cost: f64,
     pub candidates: usize,
+    /// How the dance was put on the requested rig.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig: Option<crate::rig::RetargetReport>,
     pub timings_ms: std::collections::BTreeMap<String, f64>,
 }
 
 /// The whole pipeline, synchronous and CPU-bound: run it off the async runtime.
+/// Renders every output format.
 pub fn generate(
     library: &Library,
     music_bytes: &[u8],
     opts: &GenerateOptions,
+    progress: Progress<'_>,
+) -> Result<Generated, GenerateError> {
+    generate_formats(library, music_bytes, opts, &OutputFormat::ALL, progress)
+}
+
+/// [`generate`], rendering only `formats`.
+pub fn generate_formats(
+    library: &Library,
+    music_bytes: &[u8],
+    opts: &GenerateOptions,
+    formats: &[OutputFormat],
     progress: Progress<'_>,
 ) -> Result<Generated, GenerateError> {
     let mut timings = std::collections::BTreeMap::new();
@@ -297,7 +323,7 @@ pub fn generate(
             beats_s: slot.beats_s.clone(),
         })
         .collect();
-    let dance = synthesize(
+    let mut dance = synthesize(
         library,
         &segments,
         music.duration_s,
@@ -306,10 +332,29 @@ pub fn generate(
     )?;
     lap("synthesis", &mut timings);
 
+    let mut figure = crate::output::Figure::library(library);
+    let mut retargeted = None;
+    if let Some(rig) = &opts.rig {
+        check(progress, "retargeting", 0.8)?;
+        let roles = crate::rig::retarget::library_roles(&library.skeleton)?;
+        let (f, d, report) = crate::rig::retarget(&figure, &roles, &dance, rig)?;
+        (figure, dance, retargeted) = (f, d, Some(report));
+        lap("retarget", &mut timings);
+    }
+
     check(progress, "writing", 0.9)?;
-    let bvh = crate::synthesis::write_bvh(&library.skeleton, dance.fps, &dance.values);
-    let json = crate::synthesis::json_out::write_json(&library.skeleton, &dance, &music.beats_s);
-    lap("output", &mut timings);
+    let timeline = crate::output::Timeline {
+        beats_s: &music.beats_s,
+        duration_s: music.duration_s,
+    };
+    let mut outputs = Vec::with_capacity(formats.len());
+    for &format in formats {
+        outputs.push((
+            format,
+            crate::output::render(format, &figure, &dance, &timeline),
+        ));
+        lap(&format!("output_{}", format.name()), &mut timings);
+    }
     let report = Report {
         strategy: opts.strategy,
         seed: opts.seed,
@@ -324,9 +369,10 @@ pub fn generate(
         ssm_correlation: matched.ssm_correlation,
         correlation_cost: matched.correlation_cost,
         candidates: matched.candidates,
+        rig: retargeted,
         timings_ms: timings,
     };
     let report = serde_json::to_string_pretty(&report).expect("report serialises");
     progress("done", 1.0);
-    Ok(Generated { bvh, json, report })
+    Ok(Generated { outputs, report })
 }

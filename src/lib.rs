@@ -3,8 +3,9 @@
 //! The pipeline reads top to bottom: [`music`] analyses the song, [`motion`] the
 //! mocap library, [`graph`] links motion segments into a motion graph, [`matching`]
 //! picks a path through it for the song, [`synthesis`] turns that path into a
-//! beat-synchronous BVH. [`store`] keeps the library in SQLite, [`jobs`] and [`api`]
-//! serve it over HTTP.
+//! beat-synchronous dance, [`rig`] puts it on a user's own skeleton and [`output`]
+//! writes it (BVH, JSON, glTF). [`store`] keeps the library in SQLite, [`jobs`] and
+//! [`api`] serve it over HTTP.
 
 pub mod api;
 pub mod cli;
@@ -16,6 +17,8 @@ pub mod jobs;
 pub mod matching;
 pub mod motion;
 pub mod music;
+pub mod output;
+pub mod rig;
 pub mod startup;
 pub mod store;
 pub mod synthesis;

@@ -132,6 +132,10 @@ pub fn app(state: AppState) -> Router {
             get(api::motions::list_motions).post(api::motions::upload_motion),
         )
         .route("/motions/{id}", delete(api::motions::delete_motion))
+        .route(
+            "/rigs",
+            get(api::rigs::list_rigs).post(api::rigs::upload_rig),
+        )
         .route("/graph", get(api::graph::get_graph))
         .route("/healthz", get(api::health::healthz))
         .route("/readyz", get(api::health::readyz))

@@ -6,7 +6,7 @@ mod common;
 
 use std::sync::OnceLock;
 
-use dancegraph::generate::{generate, GenerateOptions, Generated, Strategy};
+use dancegraph::generate::{generate, GenerateOptions, Generated, OutputFormat, Strategy};
 use dancegraph::store::{self, Library};
 
 /// The bundled library, ingested once for this test binary.
@@ -42,9 +42,9 @@ fn report(g: &Generated) -> serde_json::Value {
 #[test]
 fn same_input_and_seed_give_byte_identical_output() {
     let (a, b) = (run(Strategy::Matched, 7), run(Strategy::Matched, 7));
-    assert!(a.bvh == b.bvh && a.json == b.json);
+    assert!(a.outputs == b.outputs);
     let (r1, r2) = (run(Strategy::Random, 1), run(Strategy::Random, 1));
-    assert!(r1.bvh == r2.bvh);
+    assert!(r1.outputs == r2.outputs);
     let r3 = run(Strategy::Random, 2);
     assert_ne!(
         report(&r1)["segments"],
@@ -96,17 +96,19 @@ fn the_dance_covers_the_whole_song_and_parses_back() {
         );
     }
 
+    let bvh = String::from_utf8(g.output(OutputFormat::Bvh).unwrap().to_vec()).unwrap();
     let clip =
-        dancegraph::motion::parse_bvh(g.bvh.as_bytes()).expect("our BVH parses with our loader");
+        dancegraph::motion::parse_bvh(bvh.as_bytes()).expect("our BVH parses with our loader");
     let lib = library();
     assert_eq!(clip.skeleton.joints.len(), lib.skeleton.joints.len());
     assert_eq!(clip.frame_count(), (duration * 30.0).floor() as usize + 1);
     assert!((clip.fps() - 30.0).abs() < 1e-4, "{}", clip.fps());
     // Round trip: what we read back writes out to the same text.
     let again = dancegraph::synthesis::write_bvh(&clip.skeleton, clip.fps(), &clip.values);
-    assert_eq!(again, g.bvh);
+    assert_eq!(again, bvh);
 
-    let json: serde_json::Value = serde_json::from_str(&g.json).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(g.output(OutputFormat::BvhJson).unwrap()).unwrap();
     assert_eq!(json["fps"], 30.0);
     assert_eq!(json["frames"].as_array().unwrap().len(), clip.frame_count());
     assert_eq!(
@@ -139,7 +141,7 @@ fn matching_beats_the_random_walk_on_structure_and_lands_on_the_beat() {
     );
 
     let g = run(Strategy::Matched, 0);
-    let clip = dancegraph::motion::parse_bvh(g.bvh.as_bytes()).unwrap();
+    let clip = dancegraph::motion::parse_bvh(g.output(OutputFormat::Bvh).unwrap()).unwrap();
     let music =
         dancegraph::music::analyze_bytes(&common::music_fixture(), &Default::default()).unwrap();
     let e = dancegraph::evaluation::evaluate(&music, &clip, &[]).unwrap();

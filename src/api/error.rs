@@ -31,6 +31,7 @@ pub const ERROR_TABLE: &[(&str, u16, &str)] = &[
     ("not_found", 404, "No such route"),
     ("unknown_job", 404, "No such job"),
     ("unknown_clip", 404, "No such clip"),
+    ("unknown_rig", 404, "No such rig"),
     ("method_not_allowed", 405, "Method not allowed"),
     ("not_acceptable", 406, "No acceptable representation"),
     ("request_timeout", 408, "The request took too long"),
@@ -81,6 +82,7 @@ pub const ERROR_TABLE: &[(&str, u16, &str)] = &[
         422,
         "The clip is too short for a 16-beat segment",
     ),
+    ("invalid_rig", 422, "The rig cannot be used"),
     // Generation and storage
     ("cancelled", 409, "The job was cancelled"),
     ("empty_library", 503, "The motion library is empty"),

@@ -16,6 +16,9 @@ use super::AppState;
 use crate::generate::{GenerateOptions, OutputFormat, Strategy};
 use crate::jobs::{NewJob, Submitted};
 
+/// The `format` values, for messages.
+pub const FORMATS: &str = "`bvh`, `json`, `bvh-json` or `glb`";
+
 /// Frame rates a client may ask for.
 pub const FPS_RANGE: std::ops::RangeInclusive<f64> = 1.0..=240.0;
 
@@ -54,8 +57,13 @@ pub async fn post_generate(
         ));
     };
 
-    let opts = parse_options(&pairs)?;
+    // `rig` names a stored rig: looked up now, so a job never starts on an unknown one.
+    let (rig, pairs): (Vec<_>, Vec<_>) = pairs.into_iter().partition(|(k, _)| k == "rig");
+    let mut opts = parse_options(&pairs)?;
     check_music(&music, max)?;
+    if let Some((_, id)) = rig.last() {
+        opts.rig = Some(super::rigs::lookup(&state, id).await?);
+    }
 
     let options_json = serde_json::to_string(&opts).map_err(ApiError::internal)?;
     let submitted = state
@@ -201,11 +209,8 @@ pub fn parse_options(pairs: &[(String, String)]) -> Result<GenerateOptions, ApiE
                 }
             }
             "format" => {
-                opts.format = match v.to_ascii_lowercase().as_str() {
-                    "bvh" => OutputFormat::Bvh,
-                    "json" => OutputFormat::Json,
-                    _ => return Err(bad_option("format", v, "`bvh` or `json`")),
-                }
+                opts.format =
+                    OutputFormat::parse(v).ok_or_else(|| bad_option("format", v, FORMATS))?
             }
             "seed" => {
                 opts.seed = v
@@ -223,8 +228,8 @@ pub fn parse_options(pairs: &[(String, String)]) -> Result<GenerateOptions, ApiE
                 return Err(ApiError::new(
                     "unknown_option",
                     format!(
-                        "unknown option `{other}`: the options are strategy, seed, format and fps"
-                    ),
+                    "unknown option `{other}`: the options are strategy, seed, format, fps and rig"
+                ),
                 ))
             }
         }
@@ -289,13 +294,13 @@ mod tests {
         let o = parse_options(&pairs(&[
             ("strategy", "random"),
             ("seed", "7"),
-            ("format", "json"),
+            ("format", "glb"),
             ("fps", "60"),
         ]))
         .expect("valid options");
         assert_eq!(
             (o.strategy, o.seed, o.format, o.fps),
-            (Strategy::Random, 7, OutputFormat::Json, 60.0)
+            (Strategy::Random, 7, OutputFormat::Glb, 60.0)
         );
         for bad in [
             ("strategy", "best"),

@@ -27,7 +27,7 @@ pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Val
         "stage": stage,
         "created_at": row.created_at,
         "updated_at": row.updated_at,
-        "options": serde_json::from_str::<Value>(&row.options_json).unwrap_or(Value::Null),
+        "options": options_json(&row.options_json),
     });
     let obj = v.as_object_mut().expect("json object");
     if let Some(t) = &row.started_at {
@@ -56,6 +56,15 @@ pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Val
             "error".into(),
             serde_json::to_value(problem).unwrap_or(Value::Null),
         );
+    }
+    v
+}
+
+/// The job's options as submitted; a rig is shown by its id and name, not its skeleton.
+fn options_json(stored: &str) -> Value {
+    let mut v = serde_json::from_str::<Value>(stored).unwrap_or(Value::Null);
+    if let Some(rig) = v.get_mut("rig").filter(|r| r.is_object()) {
+        *rig = json!({ "id": rig["id"], "name": rig["name"] });
     }
     v
 }
@@ -173,32 +182,26 @@ async fn finished(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
     }
 }
 
-enum Wanted {
-    Json,
-    BvhText,
-    BvhBinary,
-}
-
-fn wanted(uri: &Uri, headers: &HeaderMap, default: OutputFormat) -> Result<Wanted, ApiError> {
-    for (k, v) in super::query_pairs(uri)? {
-        match k.as_str() {
-            "format" => {
-                return match v.as_str() {
-                    "bvh" => Ok(Wanted::BvhText),
-                    "json" => Ok(Wanted::Json),
-                    _ => Err(ApiError::new(
-                        "invalid_option",
-                        "`format` must be `bvh` or `json`",
-                    )),
-                }
-            }
-            other => {
-                return Err(ApiError::new(
-                    "unknown_option",
-                    format!("unknown parameter `{other}`: use format"),
-                ))
-            }
-        }
+/// The format asked for, and whether BVH goes out as `application/octet-stream`.
+fn wanted(
+    uri: &Uri,
+    headers: &HeaderMap,
+    default: OutputFormat,
+) -> Result<(OutputFormat, bool), ApiError> {
+    // One parameter at most: the first decides.
+    if let Some((k, v)) = super::query_pairs(uri)?.into_iter().next() {
+        return match k.as_str() {
+            "format" => OutputFormat::parse(&v).map(|f| (f, false)).ok_or_else(|| {
+                ApiError::new(
+                    "invalid_option",
+                    format!("`format` must be {}", super::generate::FORMATS),
+                )
+            }),
+            other => Err(ApiError::new(
+                "unknown_option",
+                format!("unknown parameter `{other}`: use format"),
+            )),
+        };
     }
     let accept = headers
         .get(header::ACCEPT)
@@ -213,23 +216,27 @@ fn wanted(uri: &Uri, headers: &HeaderMap, default: OutputFormat) -> Result<Wante
             .trim()
             .to_ascii_lowercase();
         match media.as_str() {
-            "application/json" => return Ok(Wanted::Json),
-            "text/plain" | "text/*" => return Ok(Wanted::BvhText),
-            "application/octet-stream" => return Ok(Wanted::BvhBinary),
-            "*/*" | "application/*" | "" => any = true,
+            "application/json" if default == OutputFormat::BvhJson => {
+                return Ok((OutputFormat::BvhJson, false))
+            }
+            "application/json" => return Ok((OutputFormat::Json, false)),
+            "model/gltf-binary" => return Ok((OutputFormat::Glb, false)),
+            "text/plain" | "text/*" => return Ok((OutputFormat::Bvh, false)),
+            "application/octet-stream" if default == OutputFormat::Glb => {
+                return Ok((OutputFormat::Glb, false))
+            }
+            "application/octet-stream" => return Ok((OutputFormat::Bvh, true)),
+            "*/*" | "application/*" | "model/*" | "" => any = true,
             _ => {}
         }
     }
     if !any {
         return Err(ApiError::new(
             "not_acceptable",
-            "the result is text/plain or application/octet-stream (BVH) or application/json",
+            "the result is text/plain or application/octet-stream (BVH), application/json or model/gltf-binary",
         ));
     }
-    Ok(match default {
-        OutputFormat::Bvh => Wanted::BvhText,
-        OutputFormat::Json => Wanted::Json,
-    })
+    Ok((default, false))
 }
 
 pub async fn get_result(
@@ -242,39 +249,25 @@ pub async fn get_result(
     let default = serde_json::from_str::<GenerateOptions>(&row.options_json)
         .map(|o| o.format)
         .unwrap_or(OutputFormat::Bvh);
-    let want = wanted(&uri, &headers, default)?;
-    let result = db::result(&state.pool, &id)
-        .await?
-        .ok_or_else(|| unknown_job(&id))?;
-    let missing = || ApiError::new("internal_error", "the finished job has no stored result");
-    let resp = match want {
-        Wanted::Json => {
-            let body = result.json.ok_or_else(missing)?;
-            (
-                [(
-                    header::CONTENT_TYPE,
-                    HeaderValue::from_static("application/json"),
-                )],
-                body,
-            )
-                .into_response()
-        }
-        Wanted::BvhText | Wanted::BvhBinary => {
-            let body = result.bvh.ok_or_else(missing)?;
-            let ct = if matches!(want, Wanted::BvhBinary) {
-                "application/octet-stream"
-            } else {
-                "text/plain; charset=utf-8"
-            };
-            let disposition = format!("attachment; filename=\"dance-{id}.bvh\"");
-            let mut resp =
-                ([(header::CONTENT_TYPE, HeaderValue::from_static(ct))], body).into_response();
-            if let Ok(v) = HeaderValue::from_str(&disposition) {
-                resp.headers_mut().insert(header::CONTENT_DISPOSITION, v);
-            }
-            resp
-        }
+    let (format, octets) = wanted(&uri, &headers, default)?;
+    let body = db::output(&state.pool, &id, format).await?.ok_or_else(|| {
+        ApiError::new(
+            "internal_error",
+            format!("the finished job has no stored {} result", format.name()),
+        )
+    })?;
+    let ct = if octets {
+        "application/octet-stream"
+    } else {
+        format.media_type()
     };
+    let mut resp = ([(header::CONTENT_TYPE, HeaderValue::from_static(ct))], body).into_response();
+    if matches!(format, OutputFormat::Bvh | OutputFormat::Glb) {
+        let disposition = format!("attachment; filename=\"dance-{id}.{}\"", format.extension());
+        if let Ok(v) = HeaderValue::from_str(&disposition) {
+            resp.headers_mut().insert(header::CONTENT_DISPOSITION, v);
+        }
+    }
     Ok(resp)
 }
 

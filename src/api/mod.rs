@@ -8,6 +8,7 @@ pub mod jobs;
 pub mod metrics;
 pub mod motions;
 pub mod openapi;
+pub mod rigs;
 
 use std::sync::Arc;
 

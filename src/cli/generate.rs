@@ -20,9 +20,22 @@ pub struct Args {
     pub output: PathBuf,
     #[command(flatten)]
     pub db: DatabaseArgs,
-    /// Output format; by default from the output's extension (.json → json, else bvh).
+    /// Output format; by default from the output's extension (.glb, .json, .bvh.json,
+    /// else bvh).
     #[arg(long, value_enum)]
     pub format: Option<OutputFormat>,
+    /// Put the dance on this character: a BVH (hierarchy and one frame) or a glTF skin.
+    #[arg(long)]
+    pub rig: Option<PathBuf>,
+    /// The rig's joint naming convention (cmu, mixamo, smpl, unreal, daz); detected by default.
+    #[arg(long, requires = "rig")]
+    pub rig_preset: Option<String>,
+    /// JSON file mapping body roles to the rig's joint names, over the preset.
+    #[arg(long, requires = "rig")]
+    pub rig_mapping: Option<PathBuf>,
+    /// Metres per rig unit, when the file's unit is not recognised.
+    #[arg(long, requires = "rig")]
+    pub rig_unit_m: Option<f64>,
     #[arg(long, value_enum, default_value = "matched")]
     pub strategy: Strategy,
     /// Seed for every random choice: same input and seed, same output.
@@ -36,18 +49,49 @@ pub struct Args {
     pub report: Option<PathBuf>,
 }
 
+/// Largest rig file read.
+const MAX_RIG_BYTES: u64 = 64 * 1024 * 1024;
+
+fn load_rig(args: &Args) -> anyhow::Result<Option<crate::rig::Rig>> {
+    let Some(path) = &args.rig else {
+        return Ok(None);
+    };
+    let preset = match args.rig_preset.as_deref() {
+        None | Some("auto") => None,
+        Some(p) => Some(
+            crate::rig::Preset::parse(p).with_context(|| format!("unknown rig preset `{p}`"))?,
+        ),
+    };
+    let mapping = match &args.rig_mapping {
+        None => Default::default(),
+        Some(m) => {
+            let text = crate::store::sources::read_capped(m, MAX_RIG_BYTES)?;
+            serde_json::from_slice(&text)
+                .with_context(|| format!("{}: a JSON object of role → joint name", m.display()))?
+        }
+    };
+    let opts = crate::rig::RigOptions {
+        preset,
+        mapping,
+        unit_m: args.rig_unit_m,
+    };
+    let bytes = crate::store::sources::read_capped(path, MAX_RIG_BYTES)?;
+    let name = path
+        .file_stem()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "rig".into());
+    let rig = crate::rig::Rig::from_bytes(&name, &bytes, &opts)
+        .with_context(|| path.display().to_string())?;
+    Ok(Some(rig))
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let format = args.format.unwrap_or_else(|| {
-        match args
-            .output
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .as_deref()
-        {
-            Some("json") => OutputFormat::Json,
-            _ => OutputFormat::Bvh,
-        }
+        args.output
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(OutputFormat::from_file_name)
+            .unwrap_or(OutputFormat::Bvh)
     });
     let music = crate::store::sources::read_capped(&args.music, MAX_MUSIC_BYTES)?;
     let opts = GenerateOptions {
@@ -55,6 +99,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed: args.seed,
         fps: args.fps,
         format,
+        rig: load_rig(&args)?,
     };
     let bar = spinner("loading the motion library");
     let library = runtime()?.block_on(async {
@@ -66,16 +111,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pool.close().await;
         anyhow::Ok(library)
     })?;
-    let generated = crate::generate::generate(&library, &music, &opts, &mut |stage, _| {
-        bar.set_message(stage.to_string());
-        true
-    })
-    .with_context(|| format!("{}", args.music.display()))?;
+    let generated =
+        crate::generate::generate_formats(&library, &music, &opts, &[format], &mut |stage, _| {
+            bar.set_message(stage.to_string());
+            true
+        })
+        .with_context(|| format!("{}", args.music.display()))?;
     bar.finish_and_clear();
-    let body = match format {
-        OutputFormat::Bvh => generated.bvh.as_bytes(),
-        OutputFormat::Json => generated.json.as_bytes(),
-    };
+    let body = generated
+        .output(format)
+        .context("the pipeline wrote no output")?;
     std::fs::write(&args.output, body)
         .with_context(|| format!("cannot write {}", args.output.display()))?;
     if let Some(path) = &args.report {

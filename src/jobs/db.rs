@@ -4,6 +4,7 @@
 use sqlx::{Row, SqlitePool};
 
 use super::{JobState, NewJob};
+use crate::generate::OutputFormat;
 
 const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
@@ -117,27 +118,52 @@ pub async fn list(
     Ok((rows, total))
 }
 
-/// The outputs of a finished job.
+/// The report of a finished job.
 #[derive(Debug, Clone)]
 pub struct JobResult {
-    pub bvh: Option<String>,
-    pub json: Option<String>,
     pub report: Option<String>,
 }
 
 pub async fn result(pool: &SqlitePool, id: &str) -> Result<Option<JobResult>, sqlx::Error> {
-    let row = sqlx::query("SELECT result_bvh, result_json, report_json FROM jobs WHERE id = ?")
+    let row = sqlx::query("SELECT report_json FROM jobs WHERE id = ?")
         .bind(id)
         .fetch_optional(pool)
         .await?;
     row.map(|r| {
         Ok(JobResult {
-            bvh: r.try_get("result_bvh")?,
-            json: r.try_get("result_json")?,
             report: r.try_get("report_json")?,
         })
     })
     .transpose()
+}
+
+/// One rendered file of a finished job. Jobs finished before outputs had their own
+/// table kept BVH and the BVH-shaped JSON in their row.
+pub async fn output(
+    pool: &SqlitePool,
+    id: &str,
+    format: OutputFormat,
+) -> Result<Option<Vec<u8>>, sqlx::Error> {
+    let body: Option<Vec<u8>> =
+        sqlx::query_scalar("SELECT body FROM job_outputs WHERE job_id = ? AND format = ?")
+            .bind(id)
+            .bind(format.name())
+            .fetch_optional(pool)
+            .await?;
+    if body.is_some() {
+        return Ok(body);
+    }
+    let legacy = match format {
+        OutputFormat::Bvh => "result_bvh",
+        OutputFormat::BvhJson => "result_json",
+        _ => return Ok(None),
+    };
+    let sql = format!("SELECT {legacy} FROM jobs WHERE id = ?");
+    let text: Option<Option<String>> = sqlx::query_scalar(&sql)
+        .bind(id)
+        .fetch_optional(pool)
+        .await?;
+    Ok(text.flatten().map(String::into_bytes))
 }
 
 /// Take a queued job for a worker: `None` when it was cancelled (or pruned) meanwhile.
@@ -170,26 +196,38 @@ pub async fn set_progress(
     Ok(())
 }
 
-/// Store the result; a job cancelled meanwhile stays cancelled.
+/// Store the result; a job cancelled meanwhile stays cancelled. One transaction: a
+/// job is never `succeeded` with some of its files missing.
 pub async fn succeed(
     pool: &SqlitePool,
     id: &str,
-    bvh: &str,
-    json: &str,
+    outputs: &[(OutputFormat, Vec<u8>)],
     report: &str,
 ) -> Result<bool, sqlx::Error> {
     let sql = format!(
-        "UPDATE jobs SET state = 'succeeded', stage = 'done', progress = 1, result_bvh = ?, result_json = ?, \
+        "UPDATE jobs SET state = 'succeeded', stage = 'done', progress = 1, \
          report_json = ?, finished_at = {NOW}, updated_at = {NOW} WHERE id = ? AND state = 'running'"
     );
+    let mut tx = pool.begin().await?;
     let done = sqlx::query(&sql)
-        .bind(bvh)
-        .bind(json)
         .bind(report)
         .bind(id)
-        .execute(pool)
+        .execute(&mut *tx)
         .await?;
-    Ok(done.rows_affected() == 1)
+    if done.rows_affected() != 1 {
+        tx.rollback().await?;
+        return Ok(false);
+    }
+    for (format, body) in outputs {
+        sqlx::query("INSERT OR REPLACE INTO job_outputs (job_id, format, body) VALUES (?, ?, ?)")
+            .bind(id)
+            .bind(format.name())
+            .bind(body)
+            .execute(&mut *tx)
+            .await?;
+    }
+    tx.commit().await?;
+    Ok(true)
 }
 
 pub async fn fail(

@@ -145,7 +145,7 @@ async fn run_job(jobs: &Arc<Jobs>, id: &str) -> Result<(), sqlx::Error> {
         // Cancelled jobs are already marked in the database.
         _ if cancelled => {}
         Ok(Ok(g)) => {
-            db::succeed(&jobs.pool, id, &g.bvh, &g.json, &g.report).await?;
+            db::succeed(&jobs.pool, id, &g.outputs, &g.report).await?;
         }
         Ok(Err(GenerateError::Cancelled)) if jobs.is_shutting_down() => {
             // Interrupted by shutdown, not by the user: run again after a restart.

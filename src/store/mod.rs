@@ -5,6 +5,7 @@ pub mod correlation;
 pub mod graph;
 pub mod ingest;
 pub mod manifest;
+pub mod rigs;
 pub mod sources;
 
 pub use graph::{delete_clip, library_totals, list_clips, load_library, ClipInfo};

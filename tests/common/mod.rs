@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
-use dancegraph::generate::{GenerateError, GenerateOptions, Generated, Progress};
+use dancegraph::generate::{GenerateError, GenerateOptions, Generated, OutputFormat, Progress};
 use dancegraph::jobs::{Engine, Pipeline};
 use dancegraph::startup::{AppState, Config, Service};
 use dancegraph::store::Library;
@@ -299,9 +299,19 @@ impl Engine for StepEngine {
                 1.0 / opts.fps
             );
             let json = serde_json::json!({ "frames": music.len(), "seed": opts.seed }).to_string();
+            let outputs = OutputFormat::ALL
+                .into_iter()
+                .map(|f| {
+                    let body = match f {
+                        OutputFormat::Bvh => bvh.clone().into_bytes(),
+                        OutputFormat::Glb => b"glTF".to_vec(),
+                        _ => json.clone().into_bytes(),
+                    };
+                    (f, body)
+                })
+                .collect();
             Ok(Generated {
-                bvh,
-                json,
+                outputs,
                 report: serde_json::json!({ "steps": self.steps }).to_string(),
             })
         })();
@@ -353,4 +363,25 @@ pub fn wav(rate: u32, seconds: f64, sample: impl Fn(usize) -> i16) -> Vec<u8> {
         out.extend_from_slice(&sample(i).to_le_bytes());
     }
     out
+}
+
+/// The bundled library, ingested once per test binary.
+pub fn bundled_library() -> &'static Library {
+    static LIB: OnceLock<Library> = OnceLock::new();
+    LIB.get_or_init(|| {
+        let dir = tempfile::tempdir().expect("tempdir").keep();
+        let db = seeded_database(&dir);
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .expect("runtime");
+        rt.block_on(async {
+            let pool = dancegraph::store::open(&sqlite_url(&db))
+                .await
+                .expect("open db");
+            dancegraph::store::load_library(&pool, "default")
+                .await
+                .expect("load library")
+        })
+    })
 }

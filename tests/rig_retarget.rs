@@ -1,0 +1,341 @@
+//! The dance on other characters: real rigs of other topologies (the 43-joint DAZ-style
+//! salsa skeleton, the 22-joint Bandai Namco skeleton whose zero pose is no T-pose) keep
+//! the dance's foot contacts and beat alignment; a rig whose joints' local frames differ
+//! from the library's gets the same world motion; a glTF skin works as a rig.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::sync::OnceLock;
+
+use dancegraph::generate::{generate_formats, GenerateOptions, OutputFormat};
+use dancegraph::motion::fk::FkPlan;
+use dancegraph::motion::{parse_bvh, Clip};
+use dancegraph::output::Figure;
+use dancegraph::rig::{Preset, Rig, RigOptions, Role};
+use dancegraph::synthesis::Dance;
+use glam::{DQuat, DVec3};
+
+fn rig_fixture(name: &str) -> Vec<u8> {
+    std::fs::read(common::fixture("rigs").join(name)).expect("rig fixture")
+}
+
+fn music() -> &'static dancegraph::music::MusicAnalysis {
+    static M: OnceLock<dancegraph::music::MusicAnalysis> = OnceLock::new();
+    M.get_or_init(|| {
+        dancegraph::music::analyze_bytes(&common::music_fixture(), &Default::default()).unwrap()
+    })
+}
+
+/// The dance as BVH on the library skeleton or on `rig`, parsed back, and the report.
+fn dance(rig: Option<Rig>) -> (Clip, serde_json::Value) {
+    let opts = GenerateOptions {
+        rig,
+        ..GenerateOptions::default()
+    };
+    let g = generate_formats(
+        common::bundled_library(),
+        &common::music_fixture(),
+        &opts,
+        &[OutputFormat::Bvh],
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let clip = parse_bvh(g.output(OutputFormat::Bvh).unwrap()).expect("the BVH parses");
+    (clip, serde_json::from_str(&g.report).unwrap())
+}
+
+fn source() -> &'static (Clip, serde_json::Value) {
+    static S: OnceLock<(Clip, serde_json::Value)> = OnceLock::new();
+    S.get_or_init(|| dance(None))
+}
+
+fn seams(report: &serde_json::Value) -> Vec<f64> {
+    report["seams_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
+fn bandai_mapping() -> BTreeMap<String, String> {
+    let mut m: BTreeMap<String, String> = [
+        ("pelvis", "Hips"),
+        ("spine1", "Spine"),
+        ("spine3", "Chest"),
+        ("neck", "Neck"),
+        ("head", "Head"),
+    ]
+    .into_iter()
+    .map(|(a, b)| (a.to_string(), b.to_string()))
+    .collect();
+    for (side, s) in [("left", "L"), ("right", "R")] {
+        for (role, joint) in [
+            ("collar", "Shoulder"),
+            ("shoulder", "UpperArm"),
+            ("elbow", "LowerArm"),
+            ("wrist", "Hand"),
+            ("hip", "UpperLeg"),
+            ("knee", "LowerLeg"),
+            ("ankle", "Foot"),
+            ("foot", "Toes"),
+        ] {
+            m.insert(format!("{side}_{role}"), format!("{joint}_{s}"));
+        }
+    }
+    m
+}
+
+fn world(clip: &Clip) -> Vec<Vec<DVec3>> {
+    dancegraph::motion::fk::clip_positions_m(clip, 1.0)
+}
+
+/// Largest angle (degrees) between the source's and the target's bone `a → b` over the dance.
+fn worst_bone_angle(
+    src: &Clip,
+    src_roles: &[Option<Role>],
+    tgt: &Clip,
+    rig: &Rig,
+    a: Role,
+    b: Role,
+) -> f64 {
+    let at = |roles: &[Option<Role>], r: Role| roles.iter().position(|x| *x == Some(r)).unwrap();
+    let (sa, sb) = (at(src_roles, a), at(src_roles, b));
+    let (ta, tb) = (at(&rig.roles, a), at(&rig.roles, b));
+    world(src)
+        .iter()
+        .zip(world(tgt))
+        .map(|(s, t)| {
+            let (u, v) = ((s[sb] - s[sa]).normalize(), (t[tb] - t[ta]).normalize());
+            u.dot(v).clamp(-1.0, 1.0).acos().to_degrees()
+        })
+        .fold(0.0, f64::max)
+}
+
+fn check_real_rig(rig: Rig, joints: usize) {
+    let (src, src_report) = source();
+    let (tgt, report) = dance(Some(rig.clone()));
+    assert_eq!(tgt.skeleton.joints.len(), joints);
+    assert_eq!(tgt.frame_count(), src.frame_count());
+    let r = &report["rig"];
+    assert_eq!(r["rig"], rig.name.as_str());
+    assert!(r["root_scale"].as_f64().unwrap() > 0.0, "{r}");
+
+    // Limbs point where the library's limbs point, whatever the rig's own joint frames.
+    let src_roles = dancegraph::rig::retarget::library_roles(&src.skeleton).unwrap();
+    for (a, b) in [
+        (Role::Spine3, Role::Neck),
+        (Role::LeftShoulder, Role::LeftElbow),
+        (Role::RightElbow, Role::RightWrist),
+    ] {
+        let worst = worst_bone_angle(src, &src_roles, &tgt, &rig, a, b);
+        assert!(worst < 0.5, "{}: {a:?}→{b:?} off by {worst:.3}°", rig.name);
+    }
+
+    // Ankles go where the library's ankles go, scaled by leg length (two-bone IK), so
+    // planted feet stay planted whatever the rig's proportions.
+    let leg_s = dancegraph::rig::load::leg_length_units(&src.skeleton, &src_roles);
+    let leg_t = dancegraph::rig::load::leg_length_units(&rig.skeleton, &rig.roles);
+    let k = leg_t / leg_s;
+    assert!((r["root_scale"].as_f64().unwrap() - k).abs() < 1e-9);
+    let at = |roles: &[Option<Role>], r: Role| roles.iter().position(|x| *x == Some(r)).unwrap();
+    let (ws, wt) = (world(src), world(&tgt));
+    for side in [Role::LeftAnkle, Role::RightAnkle] {
+        let (a, b) = (at(&src_roles, side), at(&rig.roles, side));
+        let worst = ws
+            .iter()
+            .zip(&wt)
+            .map(|(s, t)| {
+                let d = t[b] - s[a] * k;
+                (d.x * d.x + d.z * d.z).sqrt()
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 0.03 * leg_t,
+            "{}: {side:?} strays {worst} units from the scaled source",
+            rig.name
+        );
+    }
+
+    let seams = seams(src_report);
+    let e_src = dancegraph::evaluation::evaluate(music(), src, &seams).unwrap();
+    let e_tgt = dancegraph::evaluation::evaluate(music(), &tgt, &seams).unwrap();
+    eprintln!(
+        "{}: foot skating {:.4} → {:.4} ({} → {} contact frames), BAS {:.4} → {:.4}",
+        rig.name,
+        e_src.foot_skating.ratio,
+        e_tgt.foot_skating.ratio,
+        e_src.foot_skating.contact_frames,
+        e_tgt.foot_skating.contact_frames,
+        e_src.beats.bas_aist,
+        e_tgt.beats.bas_aist
+    );
+    assert!(
+        e_tgt.foot_skating.contact_frames > e_src.foot_skating.contact_frames / 2,
+        "the feet still touch the floor: {:?} vs {:?}",
+        e_tgt.foot_skating,
+        e_src.foot_skating
+    );
+    assert!(
+        e_tgt.foot_skating.ratio <= e_src.foot_skating.ratio + 0.02,
+        "{}: foot skating {:?} vs source {:?}",
+        rig.name,
+        e_tgt.foot_skating,
+        e_src.foot_skating
+    );
+    assert!(
+        (e_tgt.beats.bas_aist - e_src.beats.bas_aist).abs() <= 0.02,
+        "{}: BAS {} vs source {}",
+        rig.name,
+        e_tgt.beats.bas_aist,
+        e_src.beats.bas_aist
+    );
+}
+
+#[test]
+fn the_daz_salsa_rig_keeps_contacts_and_beats() {
+    let rig = Rig::from_bytes(
+        "daz",
+        &rig_fixture("daz_salsa_43_joints.bvh"),
+        &RigOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(rig.preset, Some(Preset::Daz), "detected from the names");
+    let role = |r: Role| {
+        let j = rig.roles.iter().position(|x| *x == Some(r)).unwrap();
+        rig.skeleton.joints[j].name.as_str()
+    };
+    assert_eq!(role(Role::Spine1), "abdomen");
+    assert_eq!(role(Role::Spine3), "chest");
+    assert_eq!(role(Role::LeftShoulder), "lShldr");
+    check_real_rig(rig, 43);
+}
+
+#[test]
+fn the_bandai_rig_needs_a_mapping_and_then_keeps_contacts_and_beats() {
+    let bytes = rig_fixture("bandai_22_joints.bvh");
+    let err = Rig::from_bytes("bandai", &bytes, &RigOptions::default()).unwrap_err();
+    assert_eq!(err.code(), "invalid_rig");
+    assert!(err.to_string().contains("left_hip"), "{err}");
+    let rig = Rig::from_bytes(
+        "bandai",
+        &bytes,
+        &RigOptions {
+            mapping: bandai_mapping(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        rig.unit_m, 0.01,
+        "centimetres recognised from the leg length"
+    );
+    check_real_rig(rig, 22);
+}
+
+/// The bundled dance as a `Dance` on the library skeleton.
+fn source_dance() -> (Figure, Dance) {
+    let (clip, report) = source();
+    let figure = Figure::library(common::bundled_library());
+    let dance = Dance {
+        fps: clip.fps(),
+        channel_count: clip.channel_count(),
+        values: clip.values.clone(),
+        seams_s: seams(report),
+        placements: vec![],
+    };
+    (figure, dance)
+}
+
+/// World positions (metres) of every frame of `dance` on `figure`.
+fn positions_m(figure: &Figure, dance: &Dance) -> Vec<Vec<DVec3>> {
+    let mut poses = dancegraph::output::Poses::new(figure, dance);
+    let mut out = Vec::new();
+    while let Some(p) = poses.next_pose() {
+        out.push(p.world_positions.clone());
+    }
+    out
+}
+
+fn max_distance(a: &[Vec<DVec3>], b: &[Vec<DVec3>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| p.distance(*q)))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn rotated_joint_frames_get_the_same_world_motion() {
+    let (figure, dance) = source_dance();
+    let lib = &figure.skeleton;
+    // The library's rest pose, but every joint's local frame turned by its own rotation:
+    // rest rotations F_p⁻¹·F_j and offsets F_p⁻¹·(P_j − P_p) keep the rest pose's shape.
+    let frames: Vec<DQuat> = (0..lib.joints.len())
+        .map(|j| {
+            let a = j as f64;
+            DQuat::from_euler(glam::EulerRot::YXZ, 0.7 * a.sin(), 1.3 * a.cos(), 0.4 * a)
+        })
+        .collect();
+    let rest_pos = dancegraph::motion::fk::rest_points(lib);
+    let mut skeleton = lib.clone();
+    let mut rest = Vec::new();
+    for (j, joint) in skeleton.joints.iter_mut().enumerate() {
+        let (parent_frame, parent_pos) = match joint.parent {
+            Some(p) => (frames[p], rest_pos[p]),
+            None => (DQuat::IDENTITY, DVec3::ZERO),
+        };
+        let offset = parent_frame.inverse() * (rest_pos[j] - parent_pos);
+        joint.offset = offset.to_array();
+        joint.end_site = joint
+            .end_site
+            .map(|e| (frames[j].inverse() * DVec3::from(e)).to_array());
+        rest.push((parent_frame.inverse() * frames[j]).to_array());
+    }
+    let roles = dancegraph::rig::retarget::library_roles(lib).unwrap();
+    let rig = Rig {
+        id: None,
+        name: "turned".into(),
+        source_format: "gltf".into(),
+        skeleton,
+        rest,
+        unit_m: figure.unit_m,
+        roles: roles.clone(),
+        preset: Some(Preset::Cmu),
+    };
+    let (target, moved, report) = dancegraph::rig::retarget(&figure, &roles, &dance, &rig).unwrap();
+    assert!((report.root_scale - 1.0).abs() < 1e-9, "{report:?}");
+    let expected = positions_m(&figure, &dance);
+    let got = positions_m(&target, &moved);
+    let err = max_distance(&expected, &got);
+    assert!(err < 1e-6, "world positions differ by {err} m");
+
+    // Copying the local rotations instead would put the joints elsewhere.
+    let naive = Dance {
+        channel_count: rig.skeleton.channel_count(),
+        ..dance.clone()
+    };
+    let naive_err = max_distance(&expected, &positions_m(&target, &naive));
+    assert!(naive_err > 0.1, "local copying is wrong by {naive_err} m");
+}
+
+#[test]
+fn a_gltf_skin_is_a_rig() {
+    let (figure, dance) = source_dance();
+    let timeline = dancegraph::output::Timeline {
+        beats_s: &[],
+        duration_s: (dance.frame_count() - 1) as f64 / dance.fps,
+    };
+    let glb = dancegraph::output::render(OutputFormat::Glb, &figure, &dance, &timeline);
+    let rig = Rig::from_bytes("glb", &glb, &RigOptions::default()).unwrap();
+    assert_eq!(rig.source_format, "gltf");
+    assert_eq!(rig.unit_m, 1.0, "glTF is in metres");
+    assert_eq!(rig.preset, Some(Preset::Cmu));
+    assert_eq!(rig.skeleton.joints.len(), figure.skeleton.joints.len());
+    let roles = dancegraph::rig::retarget::library_roles(&figure.skeleton).unwrap();
+    let (target, moved, _) = dancegraph::rig::retarget(&figure, &roles, &dance, &rig).unwrap();
+    let err = max_distance(&positions_m(&figure, &dance), &positions_m(&target, &moved));
+    // The file keeps 32-bit floats.
+    assert!(err < 1e-3, "world positions differ by {err} m");
+    let _ = FkPlan::new(&target.skeleton);
+}
