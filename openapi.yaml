@@ -38,6 +38,7 @@ paths:
         - $ref: "#/components/parameters/Seed"
         - $ref: "#/components/parameters/Format"
         - $ref: "#/components/parameters/Fps"
+        - $ref: "#/components/parameters/Rig"
       requestBody:
         required: true
         content:
@@ -54,6 +55,7 @@ paths:
                 seed: { type: integer, minimum: 0 }
                 format: { $ref: "#/components/schemas/Format" }
                 fps: { type: number, minimum: 1, maximum: 240 }
+                rig: { type: integer, description: "Id of a rig (`GET /rigs`) to put the dance on." }
           audio/*:
             schema: { type: string, contentMediaType: audio/* }
           application/octet-stream:
@@ -72,6 +74,7 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/Accepted" }
         "400": { $ref: "#/components/responses/Problem" }
+        "404": { $ref: "#/components/responses/Problem" }
         "413": { $ref: "#/components/responses/Problem" }
         "415": { $ref: "#/components/responses/Problem" }
         "422": { $ref: "#/components/responses/Problem" }
@@ -132,9 +135,11 @@ paths:
       operationId: getResult
       summary: The generated dance
       description: |
-        `?format=bvh|json`, else by `Accept` (`text/plain` or
-        `application/octet-stream` for BVH, `application/json` for JSON), else
-        the format the job was created with.
+        `?format=bvh|json|bvh-json|glb` (docs/output-formats.md), else by
+        `Accept` (`text/plain` or `application/octet-stream` for BVH,
+        `application/json` for JSON v2, `model/gltf-binary` for glTF), else
+        the format the job was created with. On a rig the dance is on the
+        rig's skeleton.
       parameters:
         - name: format
           in: query
@@ -144,15 +149,19 @@ paths:
           description: The dance.
           headers:
             Content-Disposition:
-              description: "`attachment; filename=\"dance-<id>.bvh\"` for BVH."
+              description: "`attachment; filename=\"dance-<id>.bvh\"` for BVH, `dance-<id>.glb` for glTF."
               schema: { type: string }
           content:
             text/plain:
               schema: { type: string, description: BVH text }
             application/octet-stream:
-              schema: { type: string, description: BVH text }
+              schema: { type: string, description: BVH text (or glTF when the job's format is glb) }
             application/json:
-              schema: { type: object, description: The JSON output format of the generation. }
+              schema:
+                type: object
+                description: "JSON v2 (schemas/dance-v2.schema.json), or with `format=bvh-json` the BVH's hierarchy and channel values."
+            model/gltf-binary:
+              schema: { type: string, contentMediaType: model/gltf-binary, description: "Binary glTF 2.0: skinned skeleton, one animation." }
         "404": { $ref: "#/components/responses/Problem" }
         "406": { $ref: "#/components/responses/Problem" }
         "409": { $ref: "#/components/responses/Problem" }
@@ -240,6 +249,80 @@ paths:
         "403": { $ref: "#/components/responses/Problem" }
         "404": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Problem" }
+  /rigs:
+    get:
+      tags: [library]
+      operationId: listRigs
+      summary: The characters a dance can be put on
+      responses:
+        "200":
+          description: The stored rigs.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/RigList" }
+    post:
+      tags: [library]
+      operationId: uploadRig
+      summary: Add a character skeleton (BVH hierarchy or glTF skin)
+      description: |
+        A BVH (its offsets are the rest pose; at least one frame) or a glTF
+        skin (`.glb`, or `.gltf` JSON: the joint nodes' transforms are the rest
+        pose). Joints get body roles from the naming convention (`preset`,
+        detected by default: cmu, mixamo, smpl, unreal, daz) and from
+        `mapping`, a JSON object of role to joint name (roles are SMPL's 24
+        joint names). Pelvis, hips, knees and ankles are required
+        (`invalid_rig` otherwise).
+      security:
+        - admin: []
+      parameters:
+        - name: name
+          in: query
+          description: "Rig name (default: the file name of the multipart part)."
+          schema: { type: string, minLength: 1, maxLength: 200 }
+        - name: preset
+          in: query
+          schema: { $ref: "#/components/schemas/RigPreset" }
+        - name: mapping
+          in: query
+          description: JSON object, role name to joint name.
+          schema: { type: string }
+        - name: unit_m
+          in: query
+          description: Metres per unit of a BVH whose unit is not recognised.
+          schema: { type: number, exclusiveMinimum: 0, maximum: 1000 }
+      requestBody:
+        required: true
+        content:
+          text/plain:
+            schema: { type: string, description: BVH text }
+          application/octet-stream:
+            schema: { type: string, description: BVH or glTF }
+          model/gltf-binary:
+            schema: { type: string, contentMediaType: model/gltf-binary }
+          model/gltf+json:
+            schema: { type: object }
+          multipart/form-data:
+            schema:
+              type: object
+              required: [file]
+              properties:
+                file: { type: string, contentMediaType: application/octet-stream }
+                name: { type: string }
+                preset: { $ref: "#/components/schemas/RigPreset" }
+                mapping: { type: string, description: JSON object, role name to joint name. }
+                unit_m: { type: number }
+      responses:
+        "201":
+          description: The stored rig, with the role of each mapped joint.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Rig" }
+        "400": { $ref: "#/components/responses/Problem" }
+        "401": { $ref: "#/components/responses/Problem" }
+        "403": { $ref: "#/components/responses/Problem" }
+        "413": { $ref: "#/components/responses/Problem" }
+        "415": { $ref: "#/components/responses/Problem" }
+        "422": { $ref: "#/components/responses/Problem" }
   /graph:
     get:
       tags: [library]
@@ -339,6 +422,11 @@ components:
       name: fps
       in: query
       schema: { type: number, minimum: 1, maximum: 240, default: 30 }
+    Rig:
+      name: rig
+      in: query
+      description: Id of a rig (`GET /rigs`) to put the dance on; 404 `unknown_rig` if there is none.
+      schema: { type: integer }
   responses:
     Problem:
       description: An error (see `code`).
@@ -360,8 +448,36 @@ components:
       default: matched
     Format:
       type: string
-      enum: [bvh, json]
+      enum: [bvh, json, bvh-json, glb]
       default: bvh
+    RigPreset:
+      type: string
+      enum: [auto, cmu, mixamo, smpl, unreal, daz]
+      default: auto
+    Rig:
+      type: object
+      required: [id, name, format, joints, mapped_joints, unit_m, height_m]
+      properties:
+        id: { type: integer }
+        name: { type: string }
+        format: { type: string, enum: [bvh, gltf] }
+        joints: { type: integer, minimum: 1 }
+        mapped_joints: { type: integer, minimum: 0 }
+        preset: { type: [string, "null"] }
+        unit_m: { type: number, exclusiveMinimum: 0 }
+        height_m: { type: number, minimum: 0 }
+        created_at: { type: string }
+        roles:
+          type: object
+          description: Role name to joint name.
+          additionalProperties: { type: string }
+    RigList:
+      type: object
+      required: [rigs]
+      properties:
+        rigs:
+          type: array
+          items: { $ref: "#/components/schemas/Rig" }
     JobState:
       type: string
       enum: [queued, running, succeeded, failed, cancelled]
@@ -389,6 +505,12 @@ components:
         seed: { type: integer, minimum: 0 }
         fps: { type: number }
         format: { $ref: "#/components/schemas/Format" }
+        rig:
+          type: object
+          description: The rig the dance is put on.
+          properties:
+            id: { type: integer }
+            name: { type: string }
     Job:
       type: object
       required: [job_id, state, progress, stage, created_at, updated_at]

@@ -326,6 +326,20 @@ async fn responses_match_the_openapi_document() {
             .0,
         401
     );
+    assert_eq!(
+        c.check("get", cl.get(u("/rigs")).send().await.unwrap())
+            .await
+            .0,
+        200
+    );
+    let rig = cl
+        .post(u("/rigs?name=a"))
+        .header("content-type", "text/plain")
+        .body("HIERARCHY")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(c.check("post", rig).await.0, 401);
 
     // Queue of one, one slow job running: fill the queue and overflow it.
     let cancel_me = srv.submit(music_fixture(), &[]).await;

@@ -30,7 +30,7 @@ pub struct Bone {
 /// Capsule radius for a bone of `length` metres: thick enough to see, thin enough not to
 /// swallow short bones.
 fn radius(length: f64) -> f64 {
-    (0.15 * length).clamp(0.004, 0.05)
+    (0.2 * length).clamp(0.006, 0.05)
 }
 
 /// Two unit vectors perpendicular to `u` and to each other.
