@@ -13,35 +13,13 @@ fn rig_bytes(name: &str) -> Vec<u8> {
     std::fs::read(fixture("rigs").join(name)).unwrap()
 }
 
+/// The role → joint mapping of the Bandai rig (no preset names its joints).
 fn bandai_mapping() -> String {
-    let mut m = serde_json::Map::new();
-    for (role, joint) in [
-        ("pelvis", "Hips"),
-        ("spine1", "Spine"),
-        ("spine3", "Chest"),
-        ("head", "Head"),
-    ] {
-        m.insert(role.into(), json!(joint));
-    }
-    for (side, s) in [("left", "L"), ("right", "R")] {
-        for (role, joint) in [
-            ("shoulder", "UpperArm"),
-            ("elbow", "LowerArm"),
-            ("wrist", "Hand"),
-            ("hip", "UpperLeg"),
-            ("knee", "LowerLeg"),
-            ("ankle", "Foot"),
-        ] {
-            m.insert(format!("{side}_{role}"), json!(format!("{joint}_{s}")));
-        }
-    }
-    Value::Object(m).to_string()
+    String::from_utf8(rig_bytes("bandai_22_joints.mapping.json")).unwrap()
 }
 
 async fn list(srv: &TestServer) -> Vec<Value> {
-    let resp = srv.client.get(srv.url("/rigs")).send().await.unwrap();
-    assert_eq!(resp.status(), 200);
-    let body: Value = resp.json().await.unwrap();
+    let body = srv.get_json("/rigs").await;
     body["rigs"].as_array().unwrap().clone()
 }
 
@@ -193,15 +171,7 @@ async fn rigs_are_stored_listed_and_danced_on() {
     let v: Value = by_accept.json().await.unwrap();
     assert_eq!(v["schema_version"], 2);
     assert_problem(get("?format=fbx").await.unwrap(), 400, "invalid_option").await;
-    let report: Value = srv
-        .client
-        .get(srv.url(&format!("/jobs/{job}/report")))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let report = srv.get_json(&format!("/jobs/{job}/report")).await;
     assert_eq!(report["rig"]["rig"], "daz_salsa_43_joints");
     assert!(
         report["timings_ms"]["output_glb"].as_f64().is_some(),

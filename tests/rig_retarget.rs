@@ -59,32 +59,9 @@ fn seams(report: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
+/// The role → joint mapping of the Bandai rig (no preset names its joints).
 fn bandai_mapping() -> BTreeMap<String, String> {
-    let mut m: BTreeMap<String, String> = [
-        ("pelvis", "Hips"),
-        ("spine1", "Spine"),
-        ("spine3", "Chest"),
-        ("neck", "Neck"),
-        ("head", "Head"),
-    ]
-    .into_iter()
-    .map(|(a, b)| (a.to_string(), b.to_string()))
-    .collect();
-    for (side, s) in [("left", "L"), ("right", "R")] {
-        for (role, joint) in [
-            ("collar", "Shoulder"),
-            ("shoulder", "UpperArm"),
-            ("elbow", "LowerArm"),
-            ("wrist", "Hand"),
-            ("hip", "UpperLeg"),
-            ("knee", "LowerLeg"),
-            ("ankle", "Foot"),
-            ("foot", "Toes"),
-        ] {
-            m.insert(format!("{side}_{role}"), format!("{joint}_{s}"));
-        }
-    }
-    m
+    serde_json::from_slice(&rig_fixture("bandai_22_joints.mapping.json")).unwrap()
 }
 
 fn world(clip: &Clip) -> Vec<Vec<DVec3>> {

@@ -151,7 +151,10 @@ async fn locked_dance_skates_no_more_than_its_sources_and_keeps_the_beat() {
     assert_eq!(again, after.values);
     let generated =
         generate::generate(&lib, &bytes, &GenerateOptions::default(), &mut |_, _| true).unwrap();
-    assert_eq!(generated.bvh, write_bvh(&lib.skeleton, 30.0, &after.values));
+    assert_eq!(
+        generated.output(generate::OutputFormat::Bvh),
+        Some(write_bvh(&lib.skeleton, 30.0, &after.values).as_bytes())
+    );
 }
 
 #[tokio::test(flavor = "multi_thread")]

@@ -238,7 +238,7 @@ async fn reload(state: &AppState) {
     }
 }
 
-fn multipart_error(e: axum::extract::multipart::MultipartError, max: usize) -> ApiError {
+pub(super) fn multipart_error(e: axum::extract::multipart::MultipartError, max: usize) -> ApiError {
     if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
         ApiError::new(
             "payload_too_large",

@@ -58,19 +58,7 @@ async fn read_upload(
         .await
         .map_err(|e| ApiError::new("bad_request", format!("malformed multipart body: {e}")))?;
     let mut file = None;
-    let too_large = |e: axum::extract::multipart::MultipartError| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::new(
-                "payload_too_large",
-                format!("uploads are limited to {max} bytes"),
-            )
-        } else {
-            ApiError::new(
-                "bad_request",
-                format!("malformed multipart body: {}", e.body_text()),
-            )
-        }
-    };
+    let too_large = |e| super::motions::multipart_error(e, max);
     while let Some(field) = mp.next_field().await.map_err(too_large)? {
         let name = field.name().unwrap_or("").to_string();
         if name == "file" {

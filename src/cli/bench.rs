@@ -20,6 +20,26 @@ pub struct Args {
     /// Print the results as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Also time the dance put on this rig (BVH or glTF; joint names must fit a preset).
+    #[arg(long)]
+    pub rig: Option<PathBuf>,
+}
+
+/// Per-stage median over the repetitions' reports.
+fn median_timings(reports: &[serde_json::Value]) -> serde_json::Value {
+    let mut stages: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for r in reports {
+        if let Some(t) = r["timings_ms"].as_object() {
+            for (k, v) in t {
+                stages.entry(k.clone()).or_default().extend(v.as_f64());
+            }
+        }
+    }
+    stages
+        .into_iter()
+        .map(|(k, v)| (k, serde_json::json!(median(v))))
+        .collect::<serde_json::Map<_, _>>()
+        .into()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -60,23 +80,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "library_load_seconds": load_s,
         "generate": [],
     });
+    let rig = match &args.rig {
+        Some(p) => {
+            let bytes = std::fs::read(p).with_context(|| format!("cannot read {}", p.display()))?;
+            Some(crate::rig::Rig::from_bytes(
+                "bench",
+                &bytes,
+                &Default::default(),
+            )?)
+        }
+        None => None,
+    };
+    let mut runs = vec![(Strategy::Matched, None), (Strategy::Random, None)];
+    if rig.is_some() {
+        runs.push((Strategy::Matched, rig));
+    }
     for path in &args.music {
         let bytes =
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        for strategy in [Strategy::Matched, Strategy::Random] {
+        for (strategy, rig) in &runs {
             let opts = GenerateOptions {
-                strategy,
+                strategy: *strategy,
+                rig: rig.clone(),
                 ..GenerateOptions::default()
             };
             let mut times = Vec::new();
-            let mut report = String::new();
+            let mut reports = Vec::new();
+            let mut sizes = serde_json::Map::new();
             for _ in 0..args.repeat.max(1) {
                 let t = Instant::now();
                 let g = crate::generate::generate(&library, &bytes, &opts, &mut |_, _| true)?;
                 times.push(t.elapsed().as_secs_f64());
-                report = g.report;
+                reports.push(serde_json::from_str::<serde_json::Value>(&g.report)?);
+                sizes = output_sizes(&g.outputs);
             }
-            let report: serde_json::Value = serde_json::from_str(&report)?;
+            let mut report = reports.last().cloned().unwrap_or_default();
+            report["timings_ms"] = median_timings(&reports);
             let duration = report["duration_s"].as_f64().unwrap_or(0.0);
             let secs = median(times);
             results["generate"]
@@ -84,8 +123,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .expect("array")
                 .push(serde_json::json!({
                     "music": path.file_name().map(|n| n.to_string_lossy().to_string()),
-                    "strategy": strategy, "duration_s": duration, "seconds": secs,
+                    "strategy": strategy, "rig": rig.as_ref().map(|r| r.skeleton.joints.len()),
+                    "duration_s": duration, "seconds": secs,
                     "real_time_factor": duration / secs, "timings_ms": report["timings_ms"],
+                    "output_bytes": sizes,
+                    "output_share": output_shares(&report["timings_ms"]),
                 }));
         }
     }
@@ -102,17 +144,61 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("library load: {:.1} ms", load_s * 1e3);
         for g in results["generate"].as_array().expect("array") {
             println!(
-                "generate {} ({}): {:.1} s of music in {:.3} s ({:.0}x real time) {}",
+                "generate {} ({}, rig joints {}): {:.1} s of music in {:.3} s ({:.0}x real time) {}; \
+                 output bytes [raw, gzip] {}; output time / rest of the pipeline {}",
                 g["music"],
                 g["strategy"],
+                g["rig"],
                 g["duration_s"].as_f64().unwrap_or(0.0),
                 g["seconds"].as_f64().unwrap_or(0.0),
                 g["real_time_factor"].as_f64().unwrap_or(0.0),
-                g["timings_ms"]
+                g["timings_ms"],
+                g["output_bytes"],
+                g["output_share"]
             );
         }
     }
     Ok(())
+}
+
+/// Each writer's time (`output_<format>`) over the rest of the pipeline measured in the
+/// same generation (every stage that is not a writer: analysis, matching, synthesis and,
+/// with a rig, retargeting): what writing that format adds to the end-to-end time.
+fn output_shares(timings_ms: &serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
+    let Some(stages) = timings_ms.as_object() else {
+        return Default::default();
+    };
+    let rest: f64 = stages
+        .iter()
+        .filter(|(k, _)| !k.starts_with("output_"))
+        .filter_map(|(_, v)| v.as_f64())
+        .sum();
+    stages
+        .iter()
+        .filter_map(|(k, v)| Some((k.strip_prefix("output_")?, v.as_f64()?)))
+        .map(|(format, ms)| (format.to_string(), serde_json::json!(ms / rest.max(1e-9))))
+        .collect()
+}
+
+/// Bytes of each output, raw and gzipped (default level), as `[raw, gzip]`.
+fn output_sizes(
+    outputs: &[(crate::generate::OutputFormat, Vec<u8>)],
+) -> serde_json::Map<String, serde_json::Value> {
+    use std::io::Write;
+    outputs
+        .iter()
+        .map(|(f, body)| {
+            let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+            let gz_len = gz
+                .write_all(body)
+                .and_then(|_| gz.finish())
+                .map_or(0, |v| v.len());
+            (
+                f.name().to_string(),
+                serde_json::json!([body.len(), gz_len]),
+            )
+        })
+        .collect()
 }
 
 fn tempfile_dir() -> anyhow::Result<PathBuf> {

@@ -1,4 +1,4 @@
-//! Writing BVH: the library's hierarchy and the dance's frames, with six
+//! Writing BVH: the figure's hierarchy and the dance's frames, with six
 //! decimals (the `bvh_anim` writer keeps two, which visibly quantises motion).
 
 use std::fmt::Write;
@@ -54,7 +54,7 @@ pub fn write_bvh(skel: &Skeleton, fps: f64, values: &[f64]) -> String {
     }
     let channels = skel.channel_count().max(1);
     let frames = values.len() / channels;
-    let mut out = String::with_capacity(values.len() * 11 + 4096);
+    let mut out = String::with_capacity(4096);
     out.push_str("HIERARCHY\n");
     for (i, j) in skel.joints.iter().enumerate() {
         if j.parent.is_none() {
@@ -66,16 +66,16 @@ pub fn write_bvh(skel: &Skeleton, fps: f64, values: &[f64]) -> String {
         "MOTION\nFrames: {frames}\nFrame Time: {:.8}",
         1.0 / fps
     );
+    let mut text = super::decimal::Text::from(out.into_bytes());
     for row in values.chunks_exact(channels) {
         for (k, v) in row.iter().enumerate() {
             if k > 0 {
-                out.push(' ');
+                text.byte(b' ');
             }
-            // -0.000000 reads oddly; write 0.
-            let v = if v.abs() < 5e-7 { 0.0 } else { *v };
-            let _ = write!(out, "{v:.6}");
+            // Six decimals, and never "-0.000000".
+            text.fixed::<6>(*v, false);
         }
-        out.push('\n');
+        text.byte(b'\n');
     }
-    out
+    String::from_utf8(text.into_vec()).expect("BVH text is ASCII numbers and the hierarchy's names")
 }

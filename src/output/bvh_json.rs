@@ -1,18 +1,11 @@
-//! The JSON output format (docs/output-formats.md).
+//! The BVH-shaped JSON (`format=bvh-json`, docs/output-formats.md): the hierarchy with
+//! parents by name and each frame's channel values, as BVH has them.
 
 use serde_json::{json, Value};
 
+use super::decimal::object_with_tail;
 use super::Dance;
 use crate::motion::Skeleton;
-
-fn round6(v: f64) -> f64 {
-    let r = (v * 1e6).round() / 1e6;
-    if r == 0.0 {
-        0.0
-    } else {
-        r
-    }
-}
 
 pub fn skeleton_json(skel: &Skeleton) -> Value {
     let joints: Vec<Value> = skel
@@ -32,19 +25,25 @@ pub fn skeleton_json(skel: &Skeleton) -> Value {
 }
 
 pub fn write_json(skel: &Skeleton, dance: &Dance, beats_s: &[f64]) -> String {
-    let frames: Vec<Vec<f64>> = dance
-        .values
-        .chunks_exact(dance.channel_count.max(1))
-        .map(|row| row.iter().map(|v| round6(*v)).collect())
-        .collect();
-    let doc = json!({
+    let width = dance.channel_count.max(1);
+    let head = json!({
         "fps": dance.fps,
-        "frame_count": frames.len(),
+        "frame_count": dance.values.len() / width,
         "skeleton": skeleton_json(skel),
-        "frames": frames,
         "beats_s": beats_s,
         "seams_s": dance.seams_s,
         "segments": dance.placements,
     });
-    doc.to_string()
+    let doc = object_with_tail(&head, "frames", |out| {
+        out.byte(b'[');
+        for (i, row) in dance.values.chunks_exact(width).enumerate() {
+            if i > 0 {
+                out.byte(b',');
+            }
+            // Six decimals, as the BVH has them.
+            out.array::<6>(row);
+        }
+        out.byte(b']');
+    });
+    String::from_utf8(doc).expect("JSON is UTF-8")
 }

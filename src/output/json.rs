@@ -6,14 +6,15 @@
 use glam::DQuat;
 use serde::Serialize;
 
+use super::decimal::{object_with_tail, Text};
 use super::{Figure, Poses, Timeline};
 use crate::synthesis::{Dance, Placement};
 
 pub const SCHEMA_VERSION: u32 = 2;
 
 /// Decimals kept: 1e-6 on a unit quaternion is ~2e-4 degrees; 1e-4 m is 0.1 mm.
-const ROTATION_DECIMALS: i32 = 6;
-const POSITION_DECIMALS: i32 = 4;
+const ROTATION_DECIMALS: u32 = 6;
+const POSITION_DECIMALS: u32 = 4;
 
 #[derive(Serialize)]
 struct Document<'a> {
@@ -25,7 +26,6 @@ struct Document<'a> {
     frame_count: usize,
     duration_s: f64,
     skeleton: SkeletonV2,
-    frames: Vec<FrameV2>,
     beats_s: &'a [f64],
     seams_s: &'a [f64],
     segments: &'a [Placement],
@@ -45,15 +45,8 @@ struct JointV2 {
     rest_rotation: [f64; 4],
 }
 
-#[derive(Serialize)]
-struct FrameV2 {
-    root: [f64; 3],
-    rotations: Vec<[f64; 4]>,
-    positions: Vec<[f64; 3]>,
-}
-
-fn round(v: f64, decimals: i32) -> f64 {
-    let k = 10f64.powi(decimals);
+fn round(v: f64, decimals: u32) -> f64 {
+    let k = 10f64.powi(decimals as i32);
     let r = (v * k).round() / k;
     // No "-0" in the file.
     if r == 0.0 {
@@ -82,6 +75,47 @@ pub fn continuous(q: DQuat, previous: Option<DQuat>) -> DQuat {
     }
 }
 
+/// `{"root":[..],"rotations":[[..],..],"positions":[[..],..]}` of every frame.
+fn push_frames(out: &mut Text, figure: &Figure, dance: &Dance) {
+    let joints = figure.skeleton.joints.len();
+    let mut previous: Vec<Option<DQuat>> = vec![None; joints];
+    let mut poses = Poses::new(figure, dance);
+    out.byte(b'[');
+    let mut first = true;
+    while let Some(p) = poses.next_pose() {
+        if !first {
+            out.byte(b',');
+        }
+        first = false;
+        let root = p.world_positions.first().copied().unwrap_or_default();
+        out.bytes(b"{\"root\":");
+        out.array::<POSITION_DECIMALS>(&root.to_array());
+        out.bytes(b",\"rotations\":[");
+        for (j, (q, prev)) in p
+            .local_rotations
+            .iter()
+            .zip(previous.iter_mut())
+            .enumerate()
+        {
+            let q = continuous(*q, *prev);
+            *prev = Some(q);
+            if j > 0 {
+                out.byte(b',');
+            }
+            out.array::<ROTATION_DECIMALS>(&q.to_array());
+        }
+        out.bytes(b"],\"positions\":[");
+        for (j, v) in p.world_positions.iter().enumerate() {
+            if j > 0 {
+                out.byte(b',');
+            }
+            out.array::<POSITION_DECIMALS>(&v.to_array());
+        }
+        out.bytes(b"]}");
+    }
+    out.byte(b']');
+}
+
 pub fn write_json_v2(figure: &Figure, dance: &Dance, timeline: &Timeline<'_>) -> Vec<u8> {
     let skel = &figure.skeleton;
     let joints = skel
@@ -95,41 +129,20 @@ pub fn write_json_v2(figure: &Figure, dance: &Dance, timeline: &Timeline<'_>) ->
             rest_rotation: quat(continuous(*rest, None)),
         })
         .collect();
-    let mut frames = Vec::with_capacity(dance.frame_count());
-    let mut previous: Vec<Option<DQuat>> = vec![None; skel.joints.len()];
-    let mut poses = Poses::new(figure, dance);
-    while let Some(p) = poses.next_pose() {
-        let rotations = p
-            .local_rotations
-            .iter()
-            .zip(previous.iter_mut())
-            .map(|(q, prev)| {
-                let q = continuous(*q, *prev);
-                *prev = Some(q);
-                quat(q)
-            })
-            .collect();
-        frames.push(FrameV2 {
-            root: vec3(p.world_positions.first().copied().unwrap_or_default()),
-            rotations,
-            positions: p.world_positions.iter().map(|v| vec3(*v)).collect(),
-        });
-    }
-    let doc = Document {
+    let head = Document {
         schema_version: SCHEMA_VERSION,
         unit: "m",
         up: "+Y",
         forward: "+Z",
         fps: dance.fps,
-        frame_count: frames.len(),
+        frame_count: dance.frame_count(),
         duration_s: timeline.duration_s,
         skeleton: SkeletonV2 { joints },
-        frames,
         beats_s: timeline.beats_s,
         seams_s: &dance.seams_s,
         segments: &dance.placements,
     };
-    serde_json::to_vec(&doc).expect("the JSON v2 document serialises")
+    object_with_tail(&head, "frames", |out| push_frames(out, figure, dance))
 }
 
 #[cfg(test)]

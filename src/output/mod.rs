@@ -5,6 +5,7 @@
 
 pub mod bvh;
 pub mod bvh_json;
+mod decimal;
 pub mod glb;
 pub mod json;
 mod poses;

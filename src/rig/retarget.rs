@@ -68,46 +68,54 @@ fn swing(candidate: DQuat, local: DVec3, world: DVec3) -> DQuat {
     }
 }
 
-fn mean(v: &[DVec3]) -> DVec3 {
-    v.iter().copied().sum::<DVec3>() / v.len().max(1) as f64
-}
-
 /// The world rotation of a paired joint, given its aims' world directions `world[k]`.
 /// A left/right pair of bones (hips, collars) fixes the lateral axis exactly and the
 /// middle bones (spine, neck) the rest; a single bone swings the candidate; a joint
 /// without bones keeps the candidate.
 fn orient(candidate: DQuat, aims: &[Aim], world: &[DVec3]) -> DQuat {
-    let pick = |side: Side| -> (Vec<DVec3>, Vec<DVec3>) {
-        aims.iter()
-            .zip(world)
-            .filter(|(a, _)| a.side == side)
-            .map(|(a, w)| (a.local, *w))
-            .unzip()
-    };
-    let (left_l, left_w) = pick(Side::Left);
-    let (right_l, right_w) = pick(Side::Right);
-    if !left_l.is_empty() && !right_l.is_empty() {
-        let (mid_l, mid_w) = pick(Side::Middle);
-        let lateral_l = mean(&left_l) - mean(&right_l);
-        let lateral_w = mean(&left_w) - mean(&right_w);
-        let (sec_l, sec_w) = if mid_l.is_empty() {
-            (
-                mean(&left_l) + mean(&right_l),
-                mean(&left_w) + mean(&right_w),
-            )
-        } else {
-            (mean(&mid_l), mean(&mid_w))
+    // Sums and counts per side, local and world (no allocation: this runs per joint
+    // and frame).
+    let mut sum = [(DVec3::ZERO, DVec3::ZERO, 0usize); 3];
+    for (a, w) in aims.iter().zip(world) {
+        let k = match a.side {
+            Side::Left => 0,
+            Side::Right => 1,
+            Side::Middle => 2,
         };
-        if let Some(q) = triad(lateral_l, sec_l, lateral_w, sec_w) {
+        sum[k].0 += a.local;
+        sum[k].1 += *w;
+        sum[k].2 += 1;
+    }
+    let mean = |k: usize| {
+        let n = sum[k].2.max(1) as f64;
+        (sum[k].0 / n, sum[k].1 / n)
+    };
+    if sum[0].2 > 0 && sum[1].2 > 0 {
+        let ((ll, lw), (rl, rw)) = (mean(0), mean(1));
+        let (sec_l, sec_w) = if sum[2].2 == 0 {
+            (ll + rl, lw + rw)
+        } else {
+            mean(2)
+        };
+        if let Some(q) = triad(ll - rl, sec_l, lw - rw, sec_w) {
             return q;
         }
     }
-    let mut order: Vec<usize> = (0..aims.len()).collect();
-    order.sort_by(|&a, &b| aims[b].local.length().total_cmp(&aims[a].local.length()));
-    match order[..] {
-        [] => candidate,
-        [only] => swing(candidate, aims[only].local, world[only]),
-        [a, b, ..] => triad(aims[a].local, aims[b].local, world[a], world[b])
+    // The two longest bones.
+    let (mut first, mut second): (Option<usize>, Option<usize>) = (None, None);
+    for (i, a) in aims.iter().enumerate() {
+        let len = a.local.length_squared();
+        if first.is_none_or(|f| len > aims[f].local.length_squared()) {
+            second = first;
+            first = Some(i);
+        } else if second.is_none_or(|s| len > aims[s].local.length_squared()) {
+            second = Some(i);
+        }
+    }
+    match (first, second) {
+        (None, _) => candidate,
+        (Some(a), None) => swing(candidate, aims[a].local, world[a]),
+        (Some(a), Some(b)) => triad(aims[a].local, aims[b].local, world[a], world[b])
             .unwrap_or_else(|| swing(candidate, aims[a].local, world[a])),
     }
 }
@@ -492,15 +500,17 @@ pub fn retarget(
     // Skeletons put their pelvis joint at different heights above the hip joints (CMU's
     // is 10 cm up, others sit between the hips): lift the root by the mean difference,
     // so the hips carry the leg-length scale and the legs can reach.
-    let mut lift = 0.0;
-    for frame in rows() {
+    // A mean: every 4th frame (a 7.5 Hz sample at 30 fps) is plenty.
+    let (mut lift, mut sampled) = (0.0, 0usize);
+    for frame in rows().step_by(4) {
         source_plan.pose(frame, &mut sp, &mut sq);
         solver.rotations(&sp, &sq);
         solver.positions();
         let hips = plan.source_hips(&sp) * plan.scale - plan.target_hips(&solver.at);
         lift += (hips - solver.translation(&sp, 0.0)).y;
+        sampled += 1;
     }
-    lift /= frames.max(1) as f64;
+    lift /= sampled.max(1) as f64;
     for frame in rows() {
         source_plan.pose(frame, &mut sp, &mut sq);
         solver.rotations(&sp, &sq);

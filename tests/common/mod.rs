@@ -170,6 +170,13 @@ impl TestServer {
         body["job_id"].as_str().expect("job_id").to_string()
     }
 
+    /// `GET path`, asserting 200, as JSON.
+    pub async fn get_json(&self, path: &str) -> Value {
+        let resp = self.client.get(self.url(path)).send().await.expect("GET");
+        assert_eq!(resp.status(), 200, "GET {path}");
+        resp.json().await.expect("json body")
+    }
+
     pub async fn job(&self, id: &str) -> Value {
         let resp = self
             .client

@@ -134,39 +134,20 @@ pub fn add(
                 extras: Default::default(),
             });
         };
+    use json::animation::Property;
     for t in &translations {
         let constant = t.is_constant() && end > 0.0;
-        let held;
-        let keys: &[_] = if constant {
-            held = [t.keys[0]; 2];
-            &held
-        } else {
-            &t.keys
-        };
-        channel(
-            b,
-            t.node,
-            json::animation::Property::Translation,
-            constant,
-            &|b| b.vec3_output(keys),
-        );
+        let keys = held(&t.keys, constant);
+        channel(b, t.node, Property::Translation, constant, &|b| {
+            b.vec3_output(&keys)
+        });
     }
     for t in &rotations {
         let constant = t.is_constant() && end > 0.0;
-        let held;
-        let keys: &[_] = if constant {
-            held = [t.keys[0]; 2];
-            &held
-        } else {
-            &t.keys
-        };
-        channel(
-            b,
-            t.node,
-            json::animation::Property::Rotation,
-            constant,
-            &|b| b.vec4_output(keys),
-        );
+        let keys = held(&t.keys, constant);
+        channel(b, t.node, Property::Rotation, constant, &|b| {
+            b.vec4_output(&keys)
+        });
     }
     b.root.push(json::Animation {
         name: Some("dance".into()),
@@ -175,4 +156,14 @@ pub fn add(
         extensions: None,
         extras: Default::default(),
     });
+}
+
+/// A channel's keys: all of them, or for a constant channel its first key twice (for the
+/// song's start and end).
+fn held<T: Copy>(keys: &[T], constant: bool) -> std::borrow::Cow<'_, [T]> {
+    if constant {
+        vec![keys[0]; 2].into()
+    } else {
+        keys.into()
+    }
 }
