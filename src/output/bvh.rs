@@ -67,6 +67,8 @@ pub fn write_bvh(skel: &Skeleton, fps: f64, values: &[f64]) -> String {
         1.0 / fps
     );
     let mut text = super::decimal::Text::from(out.into_bytes());
+    // About 10 bytes a value (sign, digits, point, six decimals, separator).
+    text.reserve(values.len() * 10);
     for row in values.chunks_exact(channels) {
         for (k, v) in row.iter().enumerate() {
             if k > 0 {

@@ -35,6 +35,8 @@ pub fn write_json(skel: &Skeleton, dance: &Dance, beats_s: &[f64]) -> String {
         "segments": dance.placements,
     });
     let doc = object_with_tail(&head, "frames", |out| {
+        // About 9 bytes a value (trailing zeros dropped).
+        out.reserve(dance.values.len() * 9);
         out.byte(b'[');
         for (i, row) in dance.values.chunks_exact(width).enumerate() {
             if i > 0 {

@@ -24,6 +24,14 @@ impl Text {
         }
     }
 
+    /// Room for `extra` more bytes at once: a writer that knows its size spares the
+    /// buffer's repeated doubling (each a copy, and fresh pages faulted in).
+    pub fn reserve(&mut self, extra: usize) {
+        if self.len + extra > self.buf.len() {
+            self.buf.resize(self.len + extra, 0);
+        }
+    }
+
     pub fn byte(&mut self, b: u8) {
         self.room(1);
         self.buf[self.len] = b;
@@ -118,6 +126,8 @@ impl Text {
 
     pub fn into_vec(mut self) -> Vec<u8> {
         self.buf.truncate(self.len);
+        // Give back what the size estimate over-reserved.
+        self.buf.shrink_to_fit();
         self.buf
     }
 }

@@ -80,6 +80,8 @@ fn push_frames(out: &mut Text, figure: &Figure, dance: &Dance) {
     let joints = figure.skeleton.joints.len();
     let mut previous: Vec<Option<DQuat>> = vec![None; joints];
     let mut poses = Poses::new(figure, dance);
+    // About 60 bytes a joint and frame: a quaternion, a position and punctuation.
+    out.reserve(dance.frame_count() * (joints * 60 + 40));
     out.byte(b'[');
     let mut first = true;
     while let Some(p) = poses.next_pose() {
