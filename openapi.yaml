@@ -90,6 +90,7 @@ paths:
         - $ref: "#/components/parameters/Format"
         - $ref: "#/components/parameters/Fps"
         - $ref: "#/components/parameters/StyleParam"
+        - $ref: "#/components/parameters/Rig"
       requestBody:
         required: true
         content:
@@ -112,6 +113,7 @@ paths:
                 format: { $ref: "#/components/schemas/Format" }
                 fps: { type: number, minimum: 1, maximum: 240 }
                 style: { $ref: "#/components/schemas/Style" }
+                rig: { type: integer, description: "Id of a rig (`GET /rigs`) to put the dance on." }
           audio/*:
             schema: { type: string, contentMediaType: audio/*, minLength: 1 }
           application/octet-stream:
@@ -130,6 +132,7 @@ paths:
             application/json:
               schema: { $ref: "#/components/schemas/Accepted" }
         "400": { $ref: "#/components/responses/Problem" }
+        "404": { $ref: "#/components/responses/Problem" }
         "413": { $ref: "#/components/responses/Problem" }
         "415": { $ref: "#/components/responses/Problem" }
         "422":
@@ -197,9 +200,11 @@ paths:
       operationId: getResult
       summary: The generated dance
       description: |
-        `?format=bvh|json`, else by `Accept` (`text/plain` or
-        `application/octet-stream` for BVH, `application/json` for JSON), else
-        the format the job was created with.
+        `?format=bvh|json|bvh-json|glb` (docs/output-formats.md), else by
+        `Accept` (`text/plain` or `application/octet-stream` for BVH,
+        `application/json` for JSON v2, `model/gltf-binary` for glTF), else
+        the format the job was created with. On a rig the dance is on the
+        rig's skeleton.
       parameters:
         - name: format
           in: query
@@ -218,9 +223,13 @@ paths:
             text/plain:
               schema: { type: string, description: BVH text }
             application/octet-stream:
-              schema: { type: string, description: BVH text }
+              schema: { type: string, description: BVH text (or glTF when the job's format is glb) }
             application/json:
-              schema: { type: object, description: The JSON output format of the generation. }
+              schema:
+                type: object
+                description: "JSON v2 (schemas/dance-v2.schema.json), or with `format=bvh-json` the BVH's hierarchy and channel values."
+            model/gltf-binary:
+              schema: { type: string, contentMediaType: model/gltf-binary, description: "Binary glTF 2.0: skinned skeleton, one animation." }
         "304": { $ref: "#/components/responses/NotModified" }
         "400": { $ref: "#/components/responses/Problem" }
         "404": { $ref: "#/components/responses/Problem" }
@@ -393,6 +402,80 @@ paths:
               schema: { type: string, description: BVH text }
         "404": { $ref: "#/components/responses/Problem" }
         "503": { $ref: "#/components/responses/Problem" }
+  /rigs:
+    get:
+      tags: [library]
+      operationId: listRigs
+      summary: The characters a dance can be put on
+      responses:
+        "200":
+          description: The stored rigs.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/RigList" }
+    post:
+      tags: [library]
+      operationId: uploadRig
+      summary: Add a character skeleton (BVH hierarchy or glTF skin)
+      description: |
+        A BVH (its offsets are the rest pose; at least one frame) or a glTF
+        skin (`.glb`, or `.gltf` JSON: the joint nodes' transforms are the rest
+        pose). Joints get body roles from the naming convention (`preset`,
+        detected by default: cmu, mixamo, smpl, unreal, daz) and from
+        `mapping`, a JSON object of role to joint name (roles are SMPL's 24
+        joint names). Pelvis, hips, knees and ankles are required
+        (`invalid_rig` otherwise).
+      security:
+        - admin: []
+      parameters:
+        - name: name
+          in: query
+          description: "Rig name (default: the file name of the multipart part)."
+          schema: { type: string, minLength: 1, maxLength: 200 }
+        - name: preset
+          in: query
+          schema: { $ref: "#/components/schemas/RigPreset" }
+        - name: mapping
+          in: query
+          description: JSON object, role name to joint name.
+          schema: { type: string }
+        - name: unit_m
+          in: query
+          description: Metres per unit of a BVH whose unit is not recognised.
+          schema: { type: number, exclusiveMinimum: 0, maximum: 1000 }
+      requestBody:
+        required: true
+        content:
+          text/plain:
+            schema: { type: string, description: BVH text }
+          application/octet-stream:
+            schema: { type: string, description: BVH or glTF }
+          model/gltf-binary:
+            schema: { type: string, contentMediaType: model/gltf-binary }
+          model/gltf+json:
+            schema: { type: object }
+          multipart/form-data:
+            schema:
+              type: object
+              required: [file]
+              properties:
+                file: { type: string, contentMediaType: application/octet-stream }
+                name: { type: string }
+                preset: { $ref: "#/components/schemas/RigPreset" }
+                mapping: { type: string, description: JSON object, role name to joint name. }
+                unit_m: { type: number }
+      responses:
+        "201":
+          description: The stored rig, with the role of each mapped joint.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/Rig" }
+        "400": { $ref: "#/components/responses/Problem" }
+        "401": { $ref: "#/components/responses/Problem" }
+        "403": { $ref: "#/components/responses/Problem" }
+        "413": { $ref: "#/components/responses/Problem" }
+        "415": { $ref: "#/components/responses/Problem" }
+        "422": { $ref: "#/components/responses/Problem" }
   /graph:
     get:
       tags: [library]
@@ -508,6 +591,11 @@ components:
       in: query
       description: Raw-body uploads only (multipart sends it as a field).
       schema: { $ref: "#/components/schemas/Style" }
+    Rig:
+      name: rig
+      in: query
+      description: Id of a rig (`GET /rigs`) to put the dance on; 404 `unknown_rig` if there is none.
+      schema: { type: integer }
   responses:
     NotModified:
       description: The stored result is the one the client has.
@@ -535,7 +623,7 @@ components:
       default: matched
     Format:
       type: string
-      enum: [bvh, json]
+      enum: [bvh, json, bvh-json, glb]
       default: bvh
     ErrorCode:
       type: string
@@ -554,6 +642,7 @@ components:
         - not_found
         - unknown_job
         - unknown_clip
+        - unknown_rig
         - method_not_allowed
         - not_acceptable
         - request_timeout
@@ -593,6 +682,7 @@ components:
         - topology_mismatch
         - too_short
         - missing_joints
+        - invalid_rig
         - io
         - bad_options
         - cancelled
@@ -612,6 +702,34 @@ components:
         - database_error
         - database_corrupt
         - internal_error
+    RigPreset:
+      type: string
+      enum: [auto, cmu, mixamo, smpl, unreal, daz]
+      default: auto
+    Rig:
+      type: object
+      required: [id, name, format, joints, mapped_joints, unit_m, height_m]
+      properties:
+        id: { type: integer }
+        name: { type: string }
+        format: { type: string, enum: [bvh, gltf] }
+        joints: { type: integer, minimum: 1 }
+        mapped_joints: { type: integer, minimum: 0 }
+        preset: { type: [string, "null"] }
+        unit_m: { type: number, exclusiveMinimum: 0 }
+        height_m: { type: number, minimum: 0 }
+        created_at: { type: string }
+        roles:
+          type: object
+          description: Role name to joint name.
+          additionalProperties: { type: string }
+    RigList:
+      type: object
+      required: [rigs]
+      properties:
+        rigs:
+          type: array
+          items: { $ref: "#/components/schemas/Rig" }
     JobState:
       type: string
       enum: [queued, running, succeeded, failed, cancelled]
@@ -644,6 +762,12 @@ components:
           oneOf:
             - { type: "null" }
             - { type: string }
+        rig:
+          type: object
+          description: The rig the dance is put on.
+          properties:
+            id: { type: integer }
+            name: { type: string }
     Job:
       type: object
       required: [job_id, state, progress, stage, created_at, updated_at]

@@ -52,6 +52,7 @@ error_codes! {
     NotFound = ("not_found", 404, "No such route"),
     UnknownJob = ("unknown_job", 404, "No such job"),
     UnknownClip = ("unknown_clip", 404, "No such clip"),
+    UnknownRig = ("unknown_rig", 404, "No such rig"),
     MethodNotAllowed = ("method_not_allowed", 405, "Method not allowed"),
     NotAcceptable = ("not_acceptable", 406, "No acceptable representation"),
     RequestTimeout = ("request_timeout", 408, "The request took too long"),
@@ -93,6 +94,7 @@ error_codes! {
     TopologyMismatch = ("topology_mismatch", 422, "The clip's skeleton does not fit the library"),
     TooShort = ("too_short", 422, "The clip is too short for a 16-beat segment"),
     MissingJoints = ("missing_joints", 422, "The skeleton lacks joints the analysis needs"),
+    InvalidRig = ("invalid_rig", 422, "The rig cannot be used"),
     Io = ("io", 500, "A file could not be read"),
     BadOptions = ("bad_options", 500, "Invalid analysis options"),
     // Generation, jobs and storage

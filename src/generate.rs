@@ -5,57 +5,14 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::matching::Strategy;
 
-/// A rendering of the dance. Adding a variant (and its output in [`generate`]) is
-/// all the job store, `GET /jobs/{id}/result`, content negotiation and the
-/// OpenAPI enum need: they iterate over [`OutputFormat::all`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum OutputFormat {
-    Bvh,
-    Json,
-}
-
-impl OutputFormat {
-    /// Every format, in declaration order (clap's derive lists them all).
-    pub fn all() -> &'static [OutputFormat] {
-        <OutputFormat as clap::ValueEnum>::value_variants()
-    }
-
-    /// The name in `?format=`, in the job options and in the database.
-    pub fn name(self) -> &'static str {
-        match self {
-            OutputFormat::Bvh => "bvh",
-            OutputFormat::Json => "json",
-        }
-    }
-
-    pub fn media_type(self) -> &'static str {
-        match self {
-            OutputFormat::Bvh => "text/plain; charset=utf-8",
-            OutputFormat::Json => "application/json",
-        }
-    }
-
-    pub fn extension(self) -> &'static str {
-        match self {
-            OutputFormat::Bvh => "bvh",
-            OutputFormat::Json => "json",
-        }
-    }
-
-    pub fn parse(name: &str) -> Option<OutputFormat> {
-        OutputFormat::all()
-            .iter()
-            .copied()
-            .find(|f| f.name().eq_ignore_ascii_case(name))
-    }
-}
+pub use crate::output::OutputFormat;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GenerateOptions {
     pub strategy: Strategy,
     pub seed: u64,
     pub fps: f64,
+    /// The format `GET /jobs/{id}/result` answers with by default.
     pub format: OutputFormat,
     /// Set to stop the run: checked inside decoding, the search and synthesis.
     #[serde(skip)]
@@ -63,6 +20,9 @@ pub struct GenerateOptions {
     /// Dance only in this style of the library (`None`: any).
     #[serde(default)]
     pub style: Option<String>,
+    /// Put the dance on this character instead of the library's skeleton.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rig: Option<crate::rig::Rig>,
 }
 
 impl Default for GenerateOptions {
@@ -74,6 +34,7 @@ impl Default for GenerateOptions {
             format: OutputFormat::Bvh,
             cancel: Default::default(),
             style: None,
+            rig: None,
         }
     }
 }
@@ -85,10 +46,10 @@ use crate::music::MusicAnalysis;
 use crate::store::Library;
 use crate::synthesis::{synthesize, DanceSegment, SynthesisOptions};
 
-/// A finished dance in every output format, plus the match report.
+/// A finished dance, rendered in each format asked for, plus the match report.
 #[derive(Debug, Clone)]
 pub struct Generated {
-    /// One rendering per format (docs/output-formats.md).
+    /// The files, keyed by format (docs/output-formats.md).
     pub outputs: Vec<(OutputFormat, Vec<u8>)>,
     /// The match report (`--report`), serialised JSON.
     pub report: String,
@@ -104,7 +65,7 @@ impl Generated {
             .map(|(_, b)| b.as_slice())
     }
 
-    /// A text output (every format so far is text).
+    /// A text output (`None` for glb).
     pub fn text(&self, format: OutputFormat) -> Option<&str> {
         self.output(format)
             .and_then(|b| std::str::from_utf8(b).ok())
@@ -123,6 +84,8 @@ pub enum GenerateError {
     Match(#[from] crate::matching::MatchError),
     #[error(transparent)]
     Synthesis(#[from] crate::synthesis::SynthesisError),
+    #[error(transparent)]
+    Rig(#[from] crate::rig::RigError),
     #[error("cancelled")]
     Cancelled,
     #[error("internal error: {0}")]
@@ -142,6 +105,7 @@ impl GenerateError {
             GenerateError::EmptyGraph => ErrorCode::EmptyLibrary,
             GenerateError::Cancelled => ErrorCode::Cancelled,
             GenerateError::Internal(_) => ErrorCode::InternalError,
+            GenerateError::Rig(e) => e.code(),
         }
     }
 }
@@ -278,6 +242,9 @@ pub struct Report {
     pub music_ssm: Vec<Vec<f64>>,
     pub motion_ssm: Vec<Vec<f64>>,
     pub warp: crate::synthesis::WarpReport,
+    /// How the dance was put on the requested rig.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig: Option<crate::rig::RetargetReport>,
     pub timings_ms: std::collections::BTreeMap<String, f64>,
 }
 
@@ -287,6 +254,7 @@ fn square(flat: &[f64], n: usize) -> Vec<Vec<f64>> {
 }
 
 /// The whole pipeline, synchronous and CPU-bound: run it off the async runtime.
+/// Renders every output format.
 pub fn generate(
     library: &Library,
     music_bytes: &[u8],
@@ -298,17 +266,37 @@ pub fn generate(
         music_bytes,
         opts,
         &SynthesisOptions::default(),
+        OutputFormat::all(),
         progress,
     )
 }
 
-/// [`generate`] with synthesis options of one's own (e.g. without foot locking, to
-/// measure what each pass does).
+/// [`generate`], rendering only `formats`.
+pub fn generate_formats(
+    library: &Library,
+    music_bytes: &[u8],
+    opts: &GenerateOptions,
+    formats: &[OutputFormat],
+    progress: Progress<'_>,
+) -> Result<Generated, GenerateError> {
+    generate_with(
+        library,
+        music_bytes,
+        opts,
+        &SynthesisOptions::default(),
+        formats,
+        progress,
+    )
+}
+
+/// [`generate_formats`] with synthesis options of one's own (e.g. without foot locking,
+/// to measure what each pass does).
 pub fn generate_with(
     library: &Library,
     music_bytes: &[u8],
     opts: &GenerateOptions,
     synthesis: &SynthesisOptions,
+    formats: &[OutputFormat],
     progress: Progress<'_>,
 ) -> Result<Generated, GenerateError> {
     let mut timings = std::collections::BTreeMap::new();
@@ -359,7 +347,7 @@ pub fn generate_with(
         cancel: opts.cancel.clone(),
         ..synthesis.clone()
     };
-    let dance = synthesize(
+    let mut dance = synthesize(
         &library.source(),
         &segments,
         music.duration_s,
@@ -369,11 +357,30 @@ pub fn generate_with(
     .map_err(|e| cancelled(e.into()))?;
     lap("synthesis", &mut timings);
 
+    let mut figure = crate::output::Figure::library(library);
+    let mut retargeted = None;
+    if let Some(rig) = &opts.rig {
+        check(progress, "retargeting", 0.8)?;
+        let roles = crate::rig::retarget::library_roles(&library.skeleton)?;
+        let (f, d, report) = crate::rig::retarget(&figure, &roles, &dance, rig)?;
+        (figure, dance, retargeted) = (f, d, Some(report));
+        lap("retarget", &mut timings);
+    }
+
     check(progress, "writing", 0.9)?;
-    let bvh = crate::synthesis::write_bvh(&library.skeleton, dance.fps, &dance.values);
-    let json = crate::synthesis::json_out::write_json(&library.skeleton, &dance, &music.beats_s);
-    lap("output", &mut timings);
     let m = &matched.result;
+    let timeline = crate::output::Timeline {
+        beats_s: &music.beats_s,
+        duration_s: music.duration_s,
+    };
+    let mut outputs = Vec::with_capacity(formats.len());
+    for &format in formats {
+        outputs.push((
+            format,
+            crate::output::render(format, &figure, &dance, &timeline),
+        ));
+        lap(&format!("output_{}", format.name()), &mut timings);
+    }
     let report = Report {
         strategy: opts.strategy,
         seed: opts.seed,
@@ -395,6 +402,7 @@ pub fn generate_with(
         music_ssm: square(&m.music_ssm, m.path.len()),
         motion_ssm: square(&m.motion_ssm, m.path.len()),
         warp: dance.warp.clone(),
+        rig: retargeted,
         timings_ms: timings,
     };
     let report = serde_json::to_string_pretty(&report).expect("report serialises");
@@ -407,10 +415,7 @@ pub fn generate_with(
         Vec::new()
     };
     Ok(Generated {
-        outputs: vec![
-            (OutputFormat::Bvh, bvh.into_bytes()),
-            (OutputFormat::Json, json.into_bytes()),
-        ],
+        outputs,
         report,
         warnings,
     })

@@ -328,6 +328,20 @@ async fn responses_match_the_openapi_document() {
             .0,
         401
     );
+    assert_eq!(
+        c.check("get", cl.get(u("/rigs")).send().await.unwrap())
+            .await
+            .0,
+        200
+    );
+    let rig = cl
+        .post(u("/rigs?name=a"))
+        .header("content-type", "text/plain")
+        .body("HIERARCHY")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(c.check("post", rig).await.0, 401);
 
     // The viewer: the page, an asset, the job's audio (whole, one range, a
     // range past the end), a library clip's BVH.

@@ -206,7 +206,15 @@ fn post_passes_keep_the_beat() {
     let lib = library();
     let opts = GenerateOptions::default();
     let score = |passes: &dancegraph::synthesis::SynthesisOptions| {
-        let g = generate::generate_with(lib, &bytes, &opts, passes, &mut |_, _| true).unwrap();
+        let g = generate::generate_with(
+            lib,
+            &bytes,
+            &opts,
+            passes,
+            &[generate::OutputFormat::Bvh],
+            &mut |_, _| true,
+        )
+        .unwrap();
         evaluate(
             &m,
             &y,

@@ -44,7 +44,7 @@ fn same_input_and_seed_give_byte_identical_output() {
     let (a, b) = (run(Strategy::Matched, 7), run(Strategy::Matched, 7));
     assert!(a.outputs == b.outputs);
     let (r1, r2) = (run(Strategy::Random, 1), run(Strategy::Random, 1));
-    assert!(r1.output(OutputFormat::Bvh) == r2.output(OutputFormat::Bvh));
+    assert!(r1.outputs == r2.outputs);
     let r3 = run(Strategy::Random, 2);
     assert_ne!(
         report(&r1)["segments"],
@@ -107,7 +107,7 @@ fn the_dance_covers_the_whole_song_and_parses_back() {
     assert_eq!(Some(again.as_str()), g.text(OutputFormat::Bvh));
 
     let json: serde_json::Value =
-        serde_json::from_slice(g.output(OutputFormat::Json).unwrap()).unwrap();
+        serde_json::from_slice(g.output(OutputFormat::BvhJson).unwrap()).unwrap();
     assert_eq!(json["fps"], 30.0);
     assert_eq!(json["frames"].as_array().unwrap().len(), clip.frame_count());
     assert_eq!(

@@ -26,8 +26,12 @@ pub async fn post_generate(
 ) -> Result<Response, ApiError> {
     let idempotency_key = idempotency_key(&headers)?;
     let max = state.settings.max_upload_bytes;
-    let upload = read_upload(req, max).await?;
+    let mut upload = read_upload(req, max).await?;
     check_style(&state, upload.options.style.as_deref())?;
+    // `rig` names a stored rig: looked up now, so a job never starts on an unknown one.
+    if let Some(id) = &upload.rig {
+        upload.options.rig = Some(super::rigs::lookup(&state, id).await?);
+    }
     let options_json = serde_json::to_string(&upload.options).map_err(ApiError::internal)?;
     let (music, music_type) = (upload.music, upload.content_type);
     let submitted = state
@@ -107,6 +111,8 @@ pub struct Upload {
     pub music: Vec<u8>,
     pub content_type: Option<String>,
     pub options: GenerateOptions,
+    /// The id of a stored rig to put the dance on (`rig` option), not yet looked up.
+    pub rig: Option<String>,
 }
 
 /// Everything `POST /generate` checks before a job exists: the content type,
@@ -137,12 +143,14 @@ pub async fn read_upload(req: Request, max: usize) -> Result<Upload, ApiError> {
             ),
         ));
     };
+    let (rig, pairs): (Vec<_>, Vec<_>) = pairs.into_iter().partition(|(k, _)| k == "rig");
     let options = parse_options(&pairs)?;
     check_music(&music, max)?;
     Ok(Upload {
         music,
         content_type,
         options,
+        rig: rig.into_iter().last().map(|(_, id)| id),
     })
 }
 
@@ -277,7 +285,7 @@ pub fn parse_options(pairs: &[(String, String)]) -> Result<GenerateOptions, ApiE
                 return Err(ApiError::new(
                     ErrorCode::UnknownOption,
                     format!(
-                        "unknown option `{other}`: the options are strategy, seed, format, fps and style"
+                        "unknown option `{other}`: the options are strategy, seed, format, fps, style and rig"
                     ),
                 ))
             }
@@ -345,14 +353,14 @@ mod tests {
         let o = parse_options(&pairs(&[
             ("strategy", "random"),
             ("seed", "7"),
-            ("format", "json"),
+            ("format", "glb"),
             ("fps", "60"),
             ("style", "Salsa"),
         ]))
         .expect("valid options");
         assert_eq!(
             (o.strategy, o.seed, o.format, o.fps, o.style.as_deref()),
-            (Strategy::Random, 7, OutputFormat::Json, 60.0, Some("salsa"))
+            (Strategy::Random, 7, OutputFormat::Glb, 60.0, Some("salsa"))
         );
         let any = parse_options(&pairs(&[("style", "any")])).unwrap();
         assert_eq!(any.style, None);

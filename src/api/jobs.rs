@@ -34,7 +34,7 @@ pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Val
         "updated_at": row.updated_at,
         "attempts": row.attempts,
         "warnings": row.warnings,
-        "options": serde_json::from_str::<Value>(&row.options_json).unwrap_or(Value::Null),
+        "options": options_json(&row.options_json),
     });
     let obj = v.as_object_mut().expect("json object");
     if let Some(t) = &row.started_at {
@@ -60,6 +60,15 @@ pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Val
             "error".into(),
             serde_json::to_value(problem).unwrap_or(Value::Null),
         );
+    }
+    v
+}
+
+/// The stored options as shown: a rig by its id and name, not its whole skeleton.
+fn options_json(stored: &str) -> Value {
+    let mut v = serde_json::from_str::<Value>(stored).unwrap_or(Value::Null);
+    if let Some(rig) = v.get_mut("rig").filter(|r| r.is_object()) {
+        *rig = json!({ "id": rig["id"], "name": rig["name"] });
     }
     v
 }

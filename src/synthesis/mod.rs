@@ -1,16 +1,17 @@
 //! Synthesis: time-warp each chosen window so its accents land on the music's beats,
-//! place and blend the transitions, pin the feet, write BVH or JSON on the library's
-//! skeleton.
+//! place and blend the transitions, pin the feet, on the library's skeleton. The
+//! writers are in [`crate::output`].
 
 pub mod align;
-pub mod bvh_out;
 pub mod compose;
-pub mod json_out;
 pub mod pose;
 pub mod timewarp;
 
+// The BVH and BVH-JSON writers moved to `output`; these paths keep working.
 pub use crate::motion::footlock::{lock_feet, two_bone_ik, FootLockOptions, FootLockReport};
-pub use bvh_out::write_bvh;
+pub use crate::output::bvh as bvh_out;
+pub use crate::output::bvh::write_bvh;
+pub use crate::output::bvh_json as json_out;
 pub use compose::{
     synthesize, Dance, DanceSegment, Placement, Source, SynthesisError, SynthesisOptions,
     WarpReport,

@@ -170,6 +170,13 @@ impl TestServer {
         body["job_id"].as_str().expect("job_id").to_string()
     }
 
+    /// `GET path`, asserting 200, as JSON.
+    pub async fn get_json(&self, path: &str) -> Value {
+        let resp = self.client.get(self.url(path)).send().await.expect("GET");
+        assert_eq!(resp.status(), 200, "GET {path}");
+        resp.json().await.expect("json body")
+    }
+
     pub async fn job(&self, id: &str) -> Value {
         let resp = self
             .client
@@ -326,11 +333,19 @@ impl Engine for StepEngine {
             if music.windows(3).any(|w| w == b"BIG") {
                 json = big_output();
             }
+            let outputs = OutputFormat::ALL
+                .into_iter()
+                .map(|f| {
+                    let body = match f {
+                        OutputFormat::Bvh => bvh.clone().into_bytes(),
+                        OutputFormat::Glb => b"glTF".to_vec(),
+                        _ => json.clone().into_bytes(),
+                    };
+                    (f, body)
+                })
+                .collect();
             Ok(Generated {
-                outputs: vec![
-                    (OutputFormat::Bvh, bvh.into_bytes()),
-                    (OutputFormat::Json, json.into_bytes()),
-                ],
+                outputs,
                 report: serde_json::json!({ "steps": self.steps }).to_string(),
                 warnings: Vec::new(),
             })
@@ -443,4 +458,25 @@ pub fn wav(rate: u32, seconds: f64, sample: impl Fn(usize) -> i16) -> Vec<u8> {
         out.extend_from_slice(&sample(i).to_le_bytes());
     }
     out
+}
+
+/// The bundled library, ingested once per test binary.
+pub fn bundled_library() -> &'static Library {
+    static LIB: OnceLock<Library> = OnceLock::new();
+    LIB.get_or_init(|| {
+        let dir = tempfile::tempdir().expect("tempdir").keep();
+        let db = seeded_database(&dir);
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .expect("runtime");
+        rt.block_on(async {
+            let pool = dancegraph::store::open(&sqlite_url(&db))
+                .await
+                .expect("open db");
+            dancegraph::store::load_library(&pool, "default")
+                .await
+                .expect("load library")
+        })
+    })
 }
