@@ -121,7 +121,8 @@ pub fn style_option(s: &str) -> Option<String> {
 }
 
 /// Weight of the correlation deviation inside the search against the SSM term
-/// (`matching::MatchOptions::correlation_weight`; docs/matching.md gives how it was set).
+/// (`matching::MatchOptions::correlation_weight`). A setting: docs/matching.md says what it
+/// means on the two normalised scales; docs/evaluation.md measures what it does.
 pub const CORRELATION_WEIGHT: f64 = 2.0;
 /// Beam of the search: wide, with at most two states per last window, so that the
 /// states kept differ in the window they end on (both terms need choice).

@@ -362,6 +362,8 @@ fn features_as_rendered_follow_the_speed() {
                 predicted[i]
             );
         } else if *name != "footsteps" {
+            // (`footsteps` is a count, but a contact needs the foot slower than
+            // `CONTACT_SPEED`, so played faster a step can drop out: no power law either.)
             assert!(
                 rel < tolerance,
                 "{name}: measured {} predicted {}",

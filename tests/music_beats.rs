@@ -118,7 +118,8 @@ fn corpus_accuracy_table() {
             })
             .unwrap_or_else(|| panic!("{} not found", r.file));
         let a = music::analyze_file(path, &Limits::default()).unwrap();
-        let f = f_measure(&a.beats_s, &r.beats_s);
+        let [before, after] = a.beats_continued;
+        let f = f_measure(&a.beats_s[before..a.beats_s.len() - after], &r.beats_s);
         let ratio = a.tempo_bpm / r.tempo_bpm;
         let err = (ratio - 1.0).abs();
         let octave = [0.5, 2.0].iter().any(|o| (ratio / o - 1.0).abs() < 0.04);

@@ -9,8 +9,9 @@
 //! many spine, finger or face joints (43 in the DAZ rigs) does not dilute a limb's jump,
 //! far above the clip's own 95th percentile, over a short stretch of frames; real dance
 //! accelerations spread over many frames and stay within a few times that percentile.
-//! A glitch is repaired by interpolating every joint's local transform (rotations by slerp,
-//! translations linearly) from the last good frame before it to the first good one after.
+//! A glitch is repaired by a cubic Hermite curve of every joint's local transform (rotations
+//! as rotation vectors) from the last good frame before it to the first good one after, with
+//! the velocities of the good frames (`repair`).
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -20,7 +21,10 @@ use super::rotation::write_local;
 use super::Clip;
 
 /// A spike this many times the clip's 95th percentile of `A(t)` is a glitch. Clean CMU
-/// dance peaks at ≤ 9×, marker swaps at 11–31× (docs/motion-features.md).
+/// dance peaks at ≤ 9×, marker swaps at 11–31× (measured with `A(t)` over every joint of
+/// the 31-joint CMU skeleton, whose joints are nearly the key points; over the key points
+/// the bundled library's detections are the same but for one of 17 clips:
+/// docs/motion-features.md).
 pub const SPIKE_RATIO: f64 = 10.0;
 /// A spike lasting longer than this is fast motion, not a glitch.
 pub const MAX_GLITCH_S: f64 = 0.15;
@@ -28,7 +32,8 @@ pub const MAX_GLITCH_S: f64 = 0.15;
 /// One repaired stretch of a clip.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Repair {
-    /// First and last replaced frame (inclusive).
+    /// First and last frame of the detected stretch (inclusive); the repair also replaces
+    /// `MARGIN_S` on each side of a detected one.
     pub start: usize,
     pub end: usize,
     /// Peak `A(t)` over the clip's 95th percentile (0 for ranges given by the manifest).

@@ -1,5 +1,5 @@
 //! Onset strength: spectral flux of a log-power mel spectrogram (librosa's
-//! `onset_strength` defaults: n_fft 2048, hop 512, 128 bands, lag 1, mean over bands).
+//! `onset_strength` defaults: n_fft 2048, hop 512, 128 bands, lag 1; the median over bands, as librosa's `beat_track` takes it).
 
 use super::spectral::{power_to_db, MelBank, Stft};
 

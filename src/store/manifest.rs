@@ -29,7 +29,8 @@ pub struct ClipMeta {
     /// Frames dropped at the start (settling jitter, reference poses).
     #[serde(default)]
     pub trim_start: usize,
-    /// Inclusive frame ranges that no segment may contain (pose jumps).
+    /// Inclusive frame ranges with known pose jumps, repaired at ingest (`motion::glitch`)
+    /// along with the jumps found automatically.
     #[serde(default)]
     pub avoid: Vec<[usize; 2]>,
 }
