@@ -29,6 +29,7 @@ fn five_minutes() -> (Figure, Dance) {
         values,
         seams_s: vec![],
         placements: vec![],
+        warp: Default::default(),
     };
     (Figure::bvh(clip.skeleton, 0.056444), dance)
 }

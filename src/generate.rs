@@ -374,13 +374,24 @@ pub fn generate_with(
         beats_s: &music.beats_s,
         duration_s: music.duration_s,
     };
-    let mut outputs = Vec::with_capacity(formats.len());
-    for &format in formats {
-        outputs.push((
-            format,
-            crate::output::render(format, &figure, &dance, &timeline),
-        ));
-        lap(&format!("output_{}", format.name()), &mut timings);
+    // The writers are independent: a job that renders every format runs them side by
+    // side (each format's own time is reported; `output` is the wall time of all).
+    let rendered: Vec<(OutputFormat, Vec<u8>, f64)> = {
+        use rayon::prelude::*;
+        formats
+            .par_iter()
+            .map(|&format| {
+                let t = Instant::now();
+                let bytes = crate::output::render(format, &figure, &dance, &timeline);
+                (format, bytes, t.elapsed().as_secs_f64() * 1e3)
+            })
+            .collect()
+    };
+    lap("output", &mut timings);
+    let mut outputs = Vec::with_capacity(rendered.len());
+    for (format, bytes, ms) in rendered {
+        timings.insert(format!("output_{}", format.name()), ms);
+        outputs.push((format, bytes));
     }
     let report = Report {
         strategy: opts.strategy,

@@ -163,19 +163,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Each writer's time (`output_<format>`) over the rest of the pipeline measured in the
 /// same generation (every stage that is not a writer: analysis, matching, synthesis and,
-/// with a rig, retargeting): what writing that format adds to the end-to-end time.
+/// with a rig, retargeting): what writing that format adds to the end-to-end time; and
+/// `all`, the wall time of every writer together (they run side by side).
 fn output_shares(timings_ms: &serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
     let Some(stages) = timings_ms.as_object() else {
         return Default::default();
     };
     let rest: f64 = stages
         .iter()
-        .filter(|(k, _)| !k.starts_with("output_"))
+        .filter(|(k, _)| *k != "output" && !k.starts_with("output_"))
         .filter_map(|(_, v)| v.as_f64())
         .sum();
     stages
         .iter()
-        .filter_map(|(k, v)| Some((k.strip_prefix("output_")?, v.as_f64()?)))
+        .filter_map(|(k, v)| {
+            let name = if k == "output" {
+                "all"
+            } else {
+                k.strip_prefix("output_")?
+            };
+            Some((name, v.as_f64()?))
+        })
         .map(|(format, ms)| (format.to_string(), serde_json::json!(ms / rest.max(1e-9))))
         .collect()
 }

@@ -131,8 +131,8 @@ pub fn song_graph(
     // them, then anything at any speed (a style with too little material). A tier is
     // taken by its first band with [`MIN_WINDOWS`] windows; the last tier, whatever it has.
     let within = |b: &(f64, f64)| b.0 >= PLAYBACK.0 && b.1 <= PLAYBACK.1;
-    let tiers: [(bool, &dyn Fn(&(f64, f64)) -> bool); 3] =
-        [(false, &within), (true, &within), (true, &|b| !within(b))];
+    type Tier<'a> = (bool, &'a dyn Fn(&(f64, f64)) -> bool);
+    let tiers: [Tier; 3] = [(false, &within), (true, &within), (true, &|b| !within(b))];
     type Pick = ((f64, f64), Vec<usize>, Vec<Vec<usize>>);
     let mut chosen: Option<Pick> = None;
     for (allow_double, admits) in tiers {

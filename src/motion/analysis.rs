@@ -208,8 +208,8 @@ fn jerk_30hz(points: &[Vec<DVec3>], joints: usize, fps: f64) -> Vec<f64> {
         return out;
     }
     let rel = |t: usize, j: usize| points[t][j] - points[t][0];
-    for t in 3 * k..n {
-        out[t] = (0..joints)
+    for (t, o) in out.iter_mut().enumerate().skip(3 * k) {
+        *o = (0..joints)
             .map(|j| {
                 (rel(t, j) - 3.0 * rel(t - k, j) + 3.0 * rel(t - 2 * k, j) - rel(t - 3 * k, j))
                     .length()
@@ -219,9 +219,9 @@ fn jerk_30hz(points: &[Vec<DVec3>], joints: usize, fps: f64) -> Vec<f64> {
     }
     // A spike at t shows in the window ending at t: spread it over the frames it spans.
     let mut spread = out.clone();
-    for t in 3 * k..n {
-        for s in t - 3 * k..t {
-            spread[s] = spread[s].max(out[t]);
+    for (t, &o) in out.iter().enumerate().skip(3 * k) {
+        for s in &mut spread[t - 3 * k..t] {
+            *s = s.max(o);
         }
     }
     spread

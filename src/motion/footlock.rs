@@ -111,7 +111,7 @@ pub fn lock_feet_near(
     };
     let plan = FkPlan::new(skeleton);
     let cc = plan.channel_count();
-    if cc == 0 || values.len() % cc != 0 {
+    if cc == 0 || !values.len().is_multiple_of(cc) {
         return skip("channel values do not match the skeleton");
     }
     if !(unit_m.is_finite() && unit_m > 0.0 && fps.is_finite() && fps > 0.0) {
@@ -380,7 +380,8 @@ pub fn two_bone_ik(
 ) -> Option<(DQuat, DQuat)> {
     let (u, v) = (hip - knee, ankle - knee);
     let (l1, l2) = (u.length(), v.length());
-    if !(l1 > 1e-9 && l2 > 1e-9) || !target.is_finite() {
+    // (NaN lengths fail the comparisons too.)
+    if !(l1 > 1e-9 && l2 > 1e-9 && target.is_finite()) {
         return None;
     }
     let reach = l1 + l2;

@@ -267,7 +267,7 @@ mod tests {
             // The numeric derivative agrees with rate_at.
             assert!(((f - prev) / 0.001 - r).abs() < 0.5);
             assert!(
-                r >= 0.67 * 60.0 - 1e-6 && r <= 1.5 * 60.0 + 1e-6,
+                (0.67 * 60.0 - 1e-6..=1.5 * 60.0 + 1e-6).contains(&r),
                 "{r} at {t}"
             );
             prev = f;
