@@ -261,7 +261,7 @@ fn every_style_is_in_play_and_a_style_restricts_the_dance() {
         );
     }
     let (bytes, _, _) = music("race1-jt_0-30s.ogg");
-    for style in ["modern", "charleston"] {
+    for style in ["modern", "charleston", "lambada"] {
         let (_, report) = dance(
             &bytes,
             &GenerateOptions {
@@ -280,6 +280,12 @@ fn every_style_is_in_play_and_a_style_restricts_the_dance() {
                 assert_eq!(clip.style.as_deref(), Some(style));
             }
         }
+        // Even a style with one clip (lambada) dances near the playback limit of 1.5× when
+        // a few of its windows play there, rather than at any speed (2.3–2.6× on this
+        // song when only bands with 24 windows counted). Slower than 0.67× is allowed: a
+        // warp eases to rest at a clip's end.
+        let hi = report["warp"]["max_speed"].as_f64().unwrap();
+        assert!(hi < 1.6, "{style}: {}", report["warp"]);
     }
     let err = generate::generate(
         lib,

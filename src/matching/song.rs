@@ -18,6 +18,9 @@ use crate::motion::features::{rendered_at, FEATURE_COUNT};
 pub const SPEED_BANDS: [(f64, f64); 4] = [(0.8, 1.25), (0.72, 1.4), (0.67, 1.5), (0.4, 2.5)];
 /// A band is used when its component has at least this many windows.
 pub const MIN_WINDOWS: usize = 24;
+/// Fewest windows a band within the playback limits may offer before a style falls back
+/// to any speed: four, so that a path need not alternate between two.
+pub const MIN_FEW_WINDOWS: usize = 4;
 /// The time warp's playback limits (`synthesis::SpeedLimits`): bands inside them first.
 pub const PLAYBACK: (f64, f64) = (0.67, 1.5);
 
@@ -128,14 +131,22 @@ pub fn song_graph(
     // half its accents between the beats: it is offered only where nothing else fits.
     let double = |i: usize| graph.nodes[i].beats > 16;
     // In turn: single and half time within the playback limits, then double time within
-    // them, then anything at any speed (a style with too little material). A tier is
-    // taken by its first band with [`MIN_WINDOWS`] windows; the last tier, whatever it has.
+    // them, with [`MIN_WINDOWS`] windows; then the same with fewer (a style with little
+    // material: repeating a few windows at a natural speed looks better than playing
+    // them at twice it); then anything at any speed. A tier is taken by its first band
+    // with enough windows; the last tier, whatever it has.
     let within = |b: &(f64, f64)| b.0 >= PLAYBACK.0 && b.1 <= PLAYBACK.1;
-    type Tier<'a> = (bool, &'a dyn Fn(&(f64, f64)) -> bool);
-    let tiers: [Tier; 3] = [(false, &within), (true, &within), (true, &|b| !within(b))];
+    type Tier<'a> = (bool, &'a dyn Fn(&(f64, f64)) -> bool, usize);
+    let tiers: [Tier; 5] = [
+        (false, &within, MIN_WINDOWS),
+        (true, &within, MIN_WINDOWS),
+        (false, &within, MIN_FEW_WINDOWS),
+        (true, &within, MIN_FEW_WINDOWS),
+        (true, &|b| !within(b), 1),
+    ];
     type Pick = ((f64, f64), Vec<usize>, Vec<Vec<usize>>);
     let mut chosen: Option<Pick> = None;
-    for (allow_double, admits) in tiers {
+    for (allow_double, admits, min_windows) in tiers {
         let mut best: Option<Pick> = None;
         for band in SPEED_BANDS.into_iter().chain([(0.0, f64::INFINITY)]) {
             if !admits(&band) {
@@ -150,7 +161,7 @@ pub fn song_graph(
                 })
                 .collect();
             let (members, adjacency) = component(graph, &keep);
-            let enough = members.len() >= MIN_WINDOWS;
+            let enough = members.len() >= min_windows;
             if best.as_ref().is_none_or(|b| members.len() > b.1.len()) || enough {
                 best = Some((band, members, adjacency));
             }
@@ -160,7 +171,7 @@ pub fn song_graph(
         }
         let last = admits(&(0.0, f64::INFINITY));
         if let Some(b) = best {
-            if b.1.len() >= MIN_WINDOWS || (last && !b.1.is_empty()) {
+            if b.1.len() >= min_windows || (last && !b.1.is_empty()) {
                 chosen = Some(b);
                 break;
             }
