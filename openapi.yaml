@@ -430,15 +430,17 @@ paths:
       parameters:
         - name: name
           in: query
-          description: "Rig name (default: the file name of the multipart part)."
-          schema: { type: string, minLength: 1, maxLength: 200 }
+          description: "Rig name (default: the file name of the multipart part, else `rig-` and 8 hex digits of the content's SHA-256). Control characters are refused."
+          schema: { type: string, maxLength: 200, pattern: "^[^\\u0000-\\u001F\\u007F-\\u009F]*$" }
         - name: preset
           in: query
           schema: { $ref: "#/components/schemas/RigPreset" }
         - name: mapping
           in: query
-          description: JSON object, role name to joint name.
-          schema: { type: string }
+          description: JSON object, role name (SMPL's 24 joint names) to joint name.
+          content:
+            application/json:
+              schema: { $ref: "#/components/schemas/RigMapping" }
         - name: unit_m
           in: query
           description: Metres per unit of a BVH whose unit is not recognised.
@@ -447,23 +449,26 @@ paths:
         required: true
         content:
           text/plain:
-            schema: { type: string, description: BVH text }
+            schema: { type: string, minLength: 1, description: BVH text }
           application/octet-stream:
-            schema: { type: string, description: BVH or glTF }
+            schema: { type: string, minLength: 1, description: BVH or glTF }
           model/gltf-binary:
-            schema: { type: string, contentMediaType: model/gltf-binary }
+            schema: { type: string, minLength: 1, contentMediaType: model/gltf-binary }
           model/gltf+json:
             schema: { type: object }
           multipart/form-data:
             schema:
               type: object
               required: [file]
+              additionalProperties: false
               properties:
-                file: { type: string, contentMediaType: application/octet-stream }
-                name: { type: string }
+                file: { type: string, minLength: 1, contentMediaType: application/octet-stream }
+                name: { type: string, maxLength: 200, pattern: "^[^\\u0000-\\u001F\\u007F-\\u009F]*$" }
                 preset: { $ref: "#/components/schemas/RigPreset" }
-                mapping: { type: string, description: JSON object, role name to joint name. }
-                unit_m: { type: number }
+                mapping: { $ref: "#/components/schemas/RigMapping" }
+                unit_m: { type: number, exclusiveMinimum: 0, maximum: 1000 }
+            encoding:
+              mapping: { contentType: application/json }
       responses:
         "201":
           description: The stored rig, with the role of each mapped joint.
@@ -702,6 +707,10 @@ components:
         - database_error
         - database_corrupt
         - internal_error
+    RigMapping:
+      type: object
+      description: Role name (SMPL's 24 joint names) to the rig's joint name.
+      additionalProperties: { type: string }
     RigPreset:
       type: string
       enum: [auto, cmu, mixamo, smpl, unreal, daz]

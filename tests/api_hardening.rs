@@ -244,6 +244,25 @@ async fn results_stream_with_validators_and_accept_q_values() {
         .unwrap()
         .contains("immutable"));
     assert_eq!(resp.text().await.unwrap(), big_output(), "streamed whole");
+    // A browser asks for gzip: the streamed chunks go through the compression layer whole.
+    let gz = srv
+        .client
+        .get(srv.url(&result))
+        .header("accept", "application/json")
+        .header("accept-encoding", "gzip")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(gz.status(), 200);
+    assert_eq!(gz.headers()["content-encoding"], "gzip");
+    let packed = gz.bytes().await.expect("the whole compressed body");
+    let mut unpacked = String::new();
+    std::io::Read::read_to_string(
+        &mut flate2::read::GzDecoder::new(&packed[..]),
+        &mut unpacked,
+    )
+    .unwrap();
+    assert_eq!(unpacked, big_output(), "compressed whole");
 
     let cached = get(result.clone(), Some("application/json"), Some(etag.clone()))
         .await

@@ -379,5 +379,7 @@ fn stream_chunks(pool: sqlx::SqlitePool, id: String, name: &str, meta: &OutputMe
             Some((item, next))
         }
     });
-    Body::from_stream(stream)
+    // Fused: a layer on top (compression) may poll once more after the end, and an
+    // unfused `unfold` panics then.
+    Body::from_stream(futures_util::StreamExt::fuse(stream))
 }

@@ -12,6 +12,7 @@ use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde_json::{json, Value};
+use sha2::{Digest, Sha256};
 
 use super::error::{ApiError, ErrorCode};
 use super::AppState;
@@ -87,6 +88,7 @@ async fn read_upload(
 fn options(
     file_name: Option<String>,
     fields: &[(String, String)],
+    data: &[u8],
 ) -> Result<(String, RigOptions), ApiError> {
     let mut name = file_name;
     let mut opts = RigOptions::default();
@@ -105,6 +107,8 @@ fn options(
                     ))
                 })?)
             }
+            // An empty field (a form left blank) is no mapping.
+            "mapping" if v.trim().is_empty() => {}
             "mapping" => {
                 opts.mapping = serde_json::from_str::<BTreeMap<String, String>>(v).map_err(|e| {
                     bad(format!(
@@ -138,13 +142,19 @@ fn options(
         stem.to_string()
     });
     match name {
-        Some(n) if !n.is_empty() && n.len() <= 200 && !n.chars().any(char::is_control) => {
-            Ok((n, opts))
-        }
-        _ => Err(bad(
-            "give the rig a name (1 to 200 characters): `name` or the file name".into(),
+        // No name (a raw body without `?name=`, a blank field): one made from the content.
+        None => Ok((default_name(data), opts)),
+        Some(n) if n.is_empty() => Ok((default_name(data), opts)),
+        Some(n) if n.chars().count() <= 200 && !n.chars().any(char::is_control) => Ok((n, opts)),
+        Some(_) => Err(bad(
+            "a rig name is at most 200 characters, without control characters".into(),
         )),
     }
+}
+
+/// `rig-` and the first 8 hex digits of the upload's SHA-256.
+fn default_name(data: &[u8]) -> String {
+    format!("rig-{}", &hex::encode(Sha256::digest(data))[..8])
 }
 
 pub async fn upload_rig(
@@ -161,7 +171,7 @@ pub async fn upload_rig(
         .map(|s| s.trim().to_ascii_lowercase())
         .unwrap_or_default();
     let (file_name, bytes, fields) = read_upload(req, &mime, max).await?;
-    let (name, opts) = options(file_name, &fields)?;
+    let (name, opts) = options(file_name, &fields, &bytes)?;
     if bytes.is_empty() {
         return Err(ApiError::new(
             ErrorCode::EmptyUpload,
