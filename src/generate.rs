@@ -262,14 +262,7 @@ pub fn generate(
     opts: &GenerateOptions,
     progress: Progress<'_>,
 ) -> Result<Generated, GenerateError> {
-    generate_with(
-        library,
-        music_bytes,
-        opts,
-        &SynthesisOptions::default(),
-        OutputFormat::all(),
-        progress,
-    )
+    generate_formats(library, music_bytes, opts, OutputFormat::all(), progress)
 }
 
 /// [`generate`], rendering only `formats`.

@@ -289,7 +289,14 @@ pub fn repair_and_analyze(
     let body = BodyMap::find(&clip.skeleton)?;
     let units = unit_m(clip)?;
     let mut points = clip_points_m(clip, units.unit_m);
-    let repairs = super::glitch::repair_clip(clip, &points, opts.trim_start, known, units.unit_m);
+    let repairs = super::glitch::repair_clip(
+        clip,
+        &points,
+        opts.trim_start,
+        known,
+        units.unit_m,
+        &body.key_points(),
+    );
     let real_m = units.unit_m * units.height_m / super::units::STANDARD_HEIGHT_M;
     let locked = super::footlock::lock_feet(
         &clip.skeleton,

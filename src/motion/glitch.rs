@@ -182,20 +182,17 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize) {
 
 /// Find and repair every glitch of `clip` (plus the `known` inclusive ranges, e.g. from a
 /// library manifest), returning what was replaced. `points` are the clip's joint positions
-/// before the repair.
+/// before the repair; `joints` the points `A(t)` sums (the body's key points).
 pub fn repair_clip(
     clip: &mut Clip,
     points: &[Vec<DVec3>],
     first: usize,
     known: &[(usize, usize)],
     unit_m: f64,
+    joints: &[usize],
 ) -> Vec<Repair> {
     let fps = clip.fps();
-    let joints: Vec<usize> = match super::body::BodyMap::find(&clip.skeleton) {
-        Ok(body) => body.key_points().to_vec(),
-        Err(_) => (0..clip.skeleton.joints.len()).collect(),
-    };
-    let mut found = detect(points, &joints, fps, first);
+    let mut found = detect(points, joints, fps, first);
     for &(s, e) in known {
         if !found.iter().any(|r| r.start <= e && r.end >= s) {
             found.push(Repair {
@@ -216,7 +213,7 @@ pub fn repair_clip(
     }
     // A repair can leave a smaller step at its edges: look again, a few times.
     for _ in 0..REPASSES {
-        let again = detect(&super::fk::clip_points_m(clip, unit_m), &joints, fps, first);
+        let again = detect(&super::fk::clip_points_m(clip, unit_m), joints, fps, first);
         if again.is_empty() {
             break;
         }
