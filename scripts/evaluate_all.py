@@ -5,12 +5,14 @@ evaluate every dance from its written BVH, and print the docs/evaluation.md tabl
 usage: scripts/evaluate_all.py MUSIC_DIR [--bin target/release/dancegraph]
                                [--database URL] [--style any] [--json OUT]
 """
+import atexit
 import argparse
 import json
 import pathlib
 import statistics
 import subprocess
 import sys
+import shutil
 import tempfile
 
 AUDIO = {".ogg", ".wav", ".flac", ".mp3", ".m4a", ".mp4"}
@@ -53,6 +55,8 @@ def main():
     ap.add_argument("--json", default=None, help="also write every evaluation here")
     args = ap.parse_args()
     tmp = pathlib.Path(tempfile.mkdtemp())
+    # Every dance is written here (~300 MB for the bundled tracks): gone at exit.
+    atexit.register(shutil.rmtree, tmp, True)
     db = args.database or f"sqlite://{tmp / 'eval.db'}"
     tracks = sorted(p for p in pathlib.Path(args.music_dir).rglob("*") if p.suffix.lower() in AUDIO)
     rows = []

@@ -10,7 +10,8 @@
 #     worker started the next job.
 # Needs wrk and sqlite3 (apt-get install wrk sqlite3) and a release build.
 # Environment: BIN (target/release/dancegraph), SIZE_MB, WORKERS, CONNECTIONS,
-# DURATION, PORT (18080), KEEP_DB (a path: keep the built database there).
+# DURATION, PORT (18080), KEEP_DB (a path: keep the built database there),
+# REUSE_DB (a database kept by KEEP_DB: measure on a copy of it, skip step 1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -72,6 +73,13 @@ stored_mb() {
                        + COALESCE((SELECT SUM(length(bytes)) FROM job_output_chunks), 0)) / 1048576"
 }
 
+if [ -n "${REUSE_DB:-}" ]; then
+  echo "== reusing $REUSE_DB"
+  cp "$REUSE_DB" "$DB"
+  SEED=$(sqlite3 "$DB" "SELECT id FROM jobs WHERE state = 'succeeded'
+                        ORDER BY created_at DESC, id LIMIT 1")
+  echo "jobs: $(sqlite3 "$DB" 'SELECT COUNT(*) FROM jobs'), stored: $(stored_mb) MB"
+else
 echo "== building a database with ${SIZE_MB} MB of past uploads and results"
 start_server 1
 SEED=$(submit "$MUSIC" audio/ogg "?seed=1")
@@ -101,6 +109,7 @@ INSERT INTO job_output_chunks (job_id, name, seq, bytes)
 SQL
 echo "jobs: $(sqlite3 "$DB" 'SELECT COUNT(*) FROM jobs'), stored: $(stored_mb) MB," \
      "file: $(( $(stat -c %s "$DB") / 1048576 )) MB (one job: ${per} MB, about ${copies} copies)"
+fi
 
 echo "== serving it with $WORKERS workers generating"
 start_server "$WORKERS"

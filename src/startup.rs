@@ -71,6 +71,11 @@ pub struct Config {
     /// 0.5 s); a job whose server died is run again once its lease has expired.
     #[arg(long, env = "DANCEGRAPH_LEASE", default_value = "30s", value_parser = parse_duration)]
     pub lease: Duration,
+    /// Jobs compute this many nice steps below the server's CPU priority, so
+    /// that status polls stay fast while jobs fill every core (0: equal, max 19).
+    #[arg(long, env = "DANCEGRAPH_JOB_NICE", default_value_t = 10,
+          value_parser = clap::value_parser!(i32).range(0..=19))]
+    pub job_nice: i32,
     /// Log lines as `text` (for people) or `json` (one object per line, for log shippers).
     #[arg(long, env = "DANCEGRAPH_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -302,6 +307,7 @@ impl Service {
         }
         let timing = JobTiming {
             lease: config.lease.max(Duration::from_secs(1)),
+            nice: config.job_nice,
             ..JobTiming::default()
         };
         let jobs = Jobs::new(
@@ -310,14 +316,17 @@ impl Service {
             engine,
             config.queue,
             timing,
-        );
+        )
+        .context("starting the job threads")?;
         jobs.recover().await.context("recovering jobs")?;
         let recovered = jobs.queue_depth().await.context("counting queued jobs")? as usize;
         let workers = jobs::worker::spawn_workers(&jobs, config.workers);
         let every = config.housekeeping_interval.max(Duration::from_secs(1));
         let housekeeping = jobs::prune::spawn(Arc::clone(&jobs), config.job_ttl, every);
+        let reads = Arc::new(jobs::reader::StatusReader::for_pool(&pool).await);
         let state = AppState {
             pool,
+            reads,
             jobs,
             library,
             metrics: Arc::default(),

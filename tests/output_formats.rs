@@ -307,8 +307,13 @@ fn check_json_v2(run: &Run, joints: usize) {
         prev = Some(rots);
     }
     assert!(prev.is_some());
-    // Consecutive frames keep each quaternion's hemisphere.
-    for w in frames.windows(2).take(300) {
+    // Consecutive frames keep each quaternion's hemisphere, across the pieces
+    // the writer formats in parallel too.
+    assert!(
+        frames.len() > 600,
+        "a dance long enough to be written in pieces"
+    );
+    for w in frames.windows(2) {
         for (a, b) in w[0]["rotations"]
             .as_array()
             .unwrap()

@@ -5,6 +5,7 @@ use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
+use serde::Serialize;
 use serde_json::{json, Value};
 
 use super::error::{ApiError, ErrorCode, Problem};
@@ -19,49 +20,67 @@ pub const MAX_OFFSET: i64 = 1_000_000_000;
 /// Results never change once stored; they go away only when the job is pruned.
 const CACHE_CONTROL: &str = "private, max-age=86400, immutable";
 
-/// The status document of a job.
-pub fn status_json(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> Value {
+/// The status document of a job. A struct rather than a `json!` tree: a page of
+/// them is what pollers ask for most, and building maps of boxed values was
+/// most of its cost.
+#[derive(Serialize)]
+pub struct JobStatus<'a> {
+    job_id: &'a str,
+    state: &'static str,
+    progress: f64,
+    stage: std::borrow::Cow<'a, str>,
+    created_at: &'a str,
+    updated_at: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    started_at: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    finished_at: Option<&'a str>,
+    attempts: i64,
+    warnings: &'a [String],
+    options: Value,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    result_url: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    report_url: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<Problem>,
+}
+
+pub fn job_status(row: &JobRow, live: Option<crate::jobs::LiveProgress>) -> JobStatus<'_> {
     let (stage, progress) = match (row.state, live) {
-        (JobState::Running, Some(l)) => (l.stage, l.progress),
-        _ => (row.stage.clone(), row.progress),
+        (JobState::Running, Some(l)) => (l.stage.into(), l.progress),
+        _ => (row.stage.as_str().into(), row.progress),
     };
-    let mut v = json!({
-        "job_id": row.id,
-        "state": row.state.as_str(),
-        "progress": progress,
-        "stage": stage,
-        "created_at": row.created_at,
-        "updated_at": row.updated_at,
-        "attempts": row.attempts,
-        "warnings": row.warnings,
-        "options": options_json(&row.options_json),
-    });
-    let obj = v.as_object_mut().expect("json object");
-    if let Some(t) = &row.started_at {
-        obj.insert("started_at".into(), json!(t));
+    let succeeded = row.state == JobState::Succeeded;
+    JobStatus {
+        job_id: &row.id,
+        state: row.state.as_str(),
+        progress,
+        stage,
+        created_at: &row.created_at,
+        updated_at: &row.updated_at,
+        started_at: row.started_at.as_deref(),
+        finished_at: row.finished_at.as_deref(),
+        attempts: row.attempts,
+        warnings: &row.warnings,
+        options: options_json(&row.options_json),
+        result_url: succeeded.then(|| format!("/jobs/{}/result", row.id)),
+        report_url: succeeded.then(|| format!("/jobs/{}/report", row.id)),
+        error: row.error_code.as_ref().map(|code| {
+            let detail = row.error_message.clone().unwrap_or_default();
+            Problem::stored(code, row.error_status, detail)
+        }),
     }
-    if let Some(t) = &row.finished_at {
-        obj.insert("finished_at".into(), json!(t));
-    }
-    if row.state == JobState::Succeeded {
-        obj.insert(
-            "result_url".into(),
-            json!(format!("/jobs/{}/result", row.id)),
-        );
-        obj.insert(
-            "report_url".into(),
-            json!(format!("/jobs/{}/report", row.id)),
-        );
-    }
-    if let Some(code) = &row.error_code {
-        let detail = row.error_message.clone().unwrap_or_default();
-        let problem = Problem::stored(code, row.error_status, detail);
-        obj.insert(
-            "error".into(),
-            serde_json::to_value(problem).unwrap_or(Value::Null),
-        );
-    }
-    v
+}
+
+#[derive(Serialize)]
+struct JobPage<'a> {
+    jobs: Vec<JobStatus<'a>>,
+    total: i64,
+    limit: i64,
+    offset: i64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    next_offset: Option<i64>,
 }
 
 /// The stored options as shown: a rig by its id and name, not its whole skeleton.
@@ -74,9 +93,11 @@ fn options_json(stored: &str) -> Value {
 }
 
 async fn find(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
-    db::get(&state.pool, id)
-        .await?
-        .ok_or_else(|| unknown_job(id))
+    let row = match state.reads.get(id) {
+        Some(row) => row,
+        None => db::get(&state.pool, id).await?,
+    };
+    row.ok_or_else(|| unknown_job(id))
 }
 
 pub(super) fn unknown_job(id: &str) -> ApiError {
@@ -90,9 +111,9 @@ pub(super) fn unknown_job(id: &str) -> ApiError {
 pub async fn get_job(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Response, ApiError> {
     let row = find(&state, &id).await?;
-    Ok(Json(status_json(&row, state.jobs.live_progress(&id))))
+    Ok(Json(job_status(&row, state.jobs.live_progress(&id))).into_response())
 }
 
 fn bad_param(name: &str, expected: &str) -> ApiError {
@@ -102,7 +123,7 @@ fn bad_param(name: &str, expected: &str) -> ApiError {
     )
 }
 
-pub async fn list_jobs(State(state): State<AppState>, uri: Uri) -> Result<Json<Value>, ApiError> {
+pub async fn list_jobs(State(state): State<AppState>, uri: Uri) -> Result<Response, ApiError> {
     let mut limit = 20i64;
     let mut offset = 0i64;
     let mut filter = None;
@@ -139,27 +160,33 @@ pub async fn list_jobs(State(state): State<AppState>, uri: Uri) -> Result<Json<V
             }
         }
     }
-    let (rows, total) = db::list(&state.pool, filter, limit, offset).await?;
-    let jobs: Vec<Value> = rows
-        .iter()
-        .map(|r| status_json(r, state.jobs.live_progress(&r.id)))
-        .collect();
-    let mut body = json!({ "jobs": jobs, "total": total, "limit": limit, "offset": offset });
-    if offset + (rows.len() as i64) < total {
-        body["next_offset"] = json!(offset + rows.len() as i64);
-    }
-    Ok(Json(body))
+    let (rows, total) = match state.reads.list(filter, limit, offset) {
+        Some(page) => page,
+        None => db::list(&state.pool, filter, limit, offset).await?,
+    };
+    let shown = offset + rows.len() as i64;
+    let page = JobPage {
+        jobs: rows
+            .iter()
+            .map(|r| job_status(r, state.jobs.live_progress(&r.id)))
+            .collect(),
+        total,
+        limit,
+        offset,
+        next_offset: (shown < total).then_some(shown),
+    };
+    Ok(Json(page).into_response())
 }
 
 pub async fn cancel_job(
     State(state): State<AppState>,
     Path(id): Path<String>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Response, ApiError> {
     match state.jobs.cancel(&id).await? {
         None => Err(unknown_job(&id)),
         Some(JobState::Cancelled) => {
             let row = find(&state, &id).await?;
-            Ok(Json(status_json(&row, None)))
+            Ok(Json(job_status(&row, None)).into_response())
         }
         Some(other) => Err(ApiError::new(
             ErrorCode::JobAlreadyFinished,

@@ -25,6 +25,8 @@ use error::{ApiError, ErrorCode};
 #[derive(Clone)]
 pub struct AppState {
     pub pool: SqlitePool,
+    /// Job status reads that bypass the pool ([`crate::jobs::reader`]).
+    pub reads: Arc<crate::jobs::reader::StatusReader>,
     pub jobs: Arc<Jobs>,
     pub library: Arc<LibraryHandle>,
     pub metrics: Arc<metrics::Metrics>,

@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::Context;
 
 use super::common::runtime;
-use crate::generate::{GenerateOptions, Strategy};
+use crate::generate::{GenerateOptions, OutputFormat, Strategy};
 use crate::graph::GraphParams;
 use crate::store;
 
@@ -107,12 +107,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let mut times = Vec::new();
             let mut reports = Vec::new();
             let mut sizes = serde_json::Map::new();
+            // Each format's cost as a user asking for that format alone pays it:
+            // the same generation with one writer, so no other writer shares the
+            // cores with it (the run with every format, the server's, gives `all`).
+            let mut alone: std::collections::BTreeMap<&str, Vec<f64>> = Default::default();
             for _ in 0..args.repeat.max(1) {
                 let t = Instant::now();
                 let g = crate::generate::generate(&library, &bytes, &opts, &mut |_, _| true)?;
                 times.push(t.elapsed().as_secs_f64());
                 reports.push(serde_json::from_str::<serde_json::Value>(&g.report)?);
                 sizes = output_sizes(&g.outputs);
+                for format in OutputFormat::ALL {
+                    let g = crate::generate::generate_formats(
+                        &library,
+                        &bytes,
+                        &opts,
+                        &[format],
+                        &mut |_, _| true,
+                    )?;
+                    let r: serde_json::Value = serde_json::from_str(&g.report)?;
+                    let share = output_shares(&r["timings_ms"]);
+                    alone
+                        .entry(format.name())
+                        .or_default()
+                        .extend(share.get(format.name()).and_then(|v| v.as_f64()));
+                }
+            }
+            let mut shares = output_shares(&median_timings(&reports));
+            shares.retain(|k, _| k == "all");
+            for (format, v) in alone {
+                shares.insert(format.to_string(), serde_json::json!(median(v)));
             }
             let mut report = reports.last().cloned().unwrap_or_default();
             report["timings_ms"] = median_timings(&reports);
@@ -127,7 +151,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     "duration_s": duration, "seconds": secs,
                     "real_time_factor": duration / secs, "timings_ms": report["timings_ms"],
                     "output_bytes": sizes,
-                    "output_share": output_shares(&report["timings_ms"]),
+                    "output_share": shares,
                 }));
         }
     }

@@ -16,7 +16,7 @@ const NOW_MS: &str = "CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER)
 pub const CHUNK_BYTES: usize = 256 * 1024;
 
 /// A job's status row (no upload, no result).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct JobRow {
     pub id: String,
     pub state: JobState,
@@ -35,9 +35,12 @@ pub struct JobRow {
     pub warnings: Vec<String>,
 }
 
-const ROW_COLUMNS: &str =
-    "id, state, progress, stage, options_json, error_code, error_message, error_status, \
-     created_at, updated_at, started_at, finished_at, attempts, warnings_json";
+macro_rules! row_columns {
+    () => {
+        "id, state, progress, stage, options_json, error_code, error_message, error_status, \
+         created_at, updated_at, started_at, finished_at, attempts, warnings_json"
+    };
+}
 
 fn row_of(r: &sqlx::sqlite::SqliteRow) -> Result<JobRow, sqlx::Error> {
     let state: String = r.try_get("state")?;
@@ -59,11 +62,19 @@ fn row_of(r: &sqlx::sqlite::SqliteRow) -> Result<JobRow, sqlx::Error> {
         started_at: r.try_get("started_at")?,
         finished_at: r.try_get("finished_at")?,
         attempts: r.try_get("attempts")?,
-        warnings: warnings
-            .and_then(|w| serde_json::from_str(&w).ok())
-            .unwrap_or_default(),
+        warnings: parse_warnings(warnings),
     })
 }
+
+/// The stored `warnings_json` as a list (unreadable or missing: none).
+pub fn parse_warnings(stored: Option<String>) -> Vec<String> {
+    stored
+        .and_then(|w| serde_json::from_str(&w).ok())
+        .unwrap_or_default()
+}
+
+/// One job's status row by id.
+pub const GET_SQL: &str = concat!("SELECT ", row_columns!(), " FROM jobs WHERE id = ?");
 
 /// Insert a queued job and its upload, unless `capacity` jobs are already queued.
 /// One transaction: a refused or failed insert leaves nothing behind.
@@ -114,8 +125,7 @@ pub async fn find_by_idempotency_key(
 }
 
 pub async fn get(pool: &SqlitePool, id: &str) -> Result<Option<JobRow>, sqlx::Error> {
-    let sql = format!("SELECT {ROW_COLUMNS} FROM jobs WHERE id = ?");
-    let row = sqlx::query(&sql).bind(id).fetch_optional(pool).await?;
+    let row = sqlx::query(GET_SQL).bind(id).fetch_optional(pool).await?;
     row.as_ref().map(row_of).transpose()
 }
 
@@ -138,34 +148,51 @@ pub async fn load_input(
         .await
 }
 
+/// A page of status rows, newest first: the state when `filtered`, then limit and offset.
+pub fn list_sql(filtered: bool) -> &'static str {
+    if filtered {
+        concat!(
+            "SELECT ",
+            row_columns!(),
+            " FROM jobs WHERE state = ? ",
+            "ORDER BY created_at DESC, id LIMIT ? OFFSET ?"
+        )
+    } else {
+        concat!(
+            "SELECT ",
+            row_columns!(),
+            " FROM jobs ORDER BY created_at DESC, id LIMIT ? OFFSET ?"
+        )
+    }
+}
+
+/// The count under the filter of [`list_sql`].
+pub fn count_sql(filtered: bool) -> &'static str {
+    if filtered {
+        "SELECT COUNT(*) FROM jobs WHERE state = ?"
+    } else {
+        "SELECT COUNT(*) FROM jobs"
+    }
+}
+
 /// One page of jobs, newest first, and the total count under the same filter.
+/// Status reads normally take [`super::reader`]; this is their fallback.
 pub async fn list(
     pool: &SqlitePool,
     state: Option<JobState>,
     limit: i64,
     offset: i64,
 ) -> Result<(Vec<JobRow>, i64), sqlx::Error> {
-    let filter = if state.is_some() {
-        "WHERE state = ?"
-    } else {
-        ""
-    };
-    let sql = format!(
-        "SELECT {ROW_COLUMNS} FROM jobs {filter} ORDER BY created_at DESC, id LIMIT ? OFFSET ?"
-    );
-    let mut q = sqlx::query(&sql);
+    let filtered = state.is_some();
+    let mut q = sqlx::query(list_sql(filtered));
+    let mut cq = sqlx::query_scalar::<_, i64>(count_sql(filtered));
     if let Some(st) = state {
         q = q.bind(st.as_str());
+        cq = cq.bind(st.as_str());
     }
     let rows = q.bind(limit).bind(offset).fetch_all(pool).await?;
     let rows = rows.iter().map(row_of).collect::<Result<Vec<_>, _>>()?;
-    let count_sql = format!("SELECT COUNT(*) FROM jobs {filter}");
-    let mut cq = sqlx::query_scalar::<_, i64>(&count_sql);
-    if let Some(st) = state {
-        cq = cq.bind(st.as_str());
-    }
-    let total = cq.fetch_one(pool).await?;
-    Ok((rows, total))
+    Ok((rows, cq.fetch_one(pool).await?))
 }
 
 pub async fn queued_count(pool: &SqlitePool) -> Result<i64, sqlx::Error> {

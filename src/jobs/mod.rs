@@ -6,10 +6,12 @@
 //! one UPDATE, so a job is never lost between a channel and the database, and
 //! several servers can share one database without taking each other's jobs.
 
+pub mod compute;
 pub mod db;
 pub mod engine;
 pub mod library;
 pub mod prune;
+pub mod reader;
 pub mod storage;
 pub mod worker;
 
@@ -180,6 +182,9 @@ pub struct JobTiming {
     pub lease: Duration,
     /// Idle workers look for jobs (other servers', recovered ones) this often.
     pub poll: Duration,
+    /// How many nice steps below the server's own CPU priority jobs compute
+    /// ([`compute`]), so that polls stay fast while every core runs a job.
+    pub nice: i32,
 }
 
 impl Default for JobTiming {
@@ -187,6 +192,7 @@ impl Default for JobTiming {
         JobTiming {
             lease: Duration::from_secs(30),
             poll: Duration::from_secs(1),
+            nice: 10,
         }
     }
 }
@@ -202,6 +208,8 @@ pub struct Jobs {
     pub timing: JobTiming,
     /// Runs started by this process, for `/metrics`.
     pub runs_started: std::sync::atomic::AtomicU64,
+    /// The threads jobs compute on.
+    pub compute: compute::ComputePool,
     engine: Arc<dyn Engine>,
     capacity: usize,
     wake: Notify,
@@ -218,9 +226,11 @@ impl Jobs {
         engine: Arc<dyn Engine>,
         capacity: usize,
         timing: JobTiming,
-    ) -> Arc<Jobs> {
+    ) -> Result<Arc<Jobs>, rayon::ThreadPoolBuildError> {
         let (shutdown_tx, _) = watch::channel(false);
-        Arc::new(Jobs {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let compute = compute::ComputePool::new(threads, timing.nice)?;
+        Ok(Arc::new(Jobs {
             pool,
             library,
             stages: StageTimings::default(),
@@ -228,13 +238,14 @@ impl Jobs {
             owner: uuid::Uuid::new_v4().to_string(),
             timing,
             runs_started: Default::default(),
+            compute,
             engine,
             capacity: capacity.max(1),
             wake: Notify::new(),
             running: Mutex::new(HashMap::new()),
             shutdown: AtomicBool::new(false),
             shutdown_tx,
-        })
+        }))
     }
 
     pub fn capacity(&self) -> usize {

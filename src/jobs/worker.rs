@@ -1,6 +1,6 @@
 //! The worker pool: a fixed number of tasks claim queued jobs from the database
-//! and run the pipeline in `spawn_blocking`, so the async runtime keeps serving
-//! polls. While a job runs its worker renews the lease and records progress
+//! and run the pipeline in `spawn_blocking` on the lower-priority job threads
+//! ([`super::compute`]), so the async runtime keeps serving polls. While a job runs its worker renews the lease and records progress
 //! every [`HEARTBEAT`].
 //!
 //! Bookkeeping never leaves a job in limbo: a failed write is retried with
@@ -247,7 +247,10 @@ async fn compute(
                 );
                 !cancel.is_cancelled()
             };
-            let out = jobs.engine.generate(&library, &input, &opts, &mut callback);
+            let engine = &jobs.engine;
+            let out = jobs
+                .compute
+                .run(|| engine.generate(&library, &input, &opts, &mut callback));
             jobs.stages
                 .record(&stage, stage_start.elapsed().as_secs_f64());
             out

@@ -3,7 +3,7 @@
 //! quaternion `[x, y, z, w]` and the world position in metres; the root's translation;
 //! parents as indices; metres, +Y up, +Z forward.
 
-use glam::DQuat;
+use glam::{DQuat, DVec3};
 use serde::Serialize;
 
 use super::decimal::{object_with_tail, Text};
@@ -75,39 +75,117 @@ pub fn continuous(q: DQuat, previous: Option<DQuat>) -> DQuat {
     }
 }
 
+/// Frames per parallel piece: a few hundred frames are ~0.5 MB of text, enough
+/// to outweigh a task's cost, and a 5-minute dance still splits into dozens.
+const FRAMES_PER_PIECE: usize = 256;
+
+/// A run of frames, posed: local rotations and world positions, frame-major.
+struct Piece {
+    rotations: Vec<DQuat>,
+    positions: Vec<DVec3>,
+    /// Whether [`continuous`] negates each rotation, decided within the piece.
+    flips: Vec<bool>,
+}
+
 /// `{"root":[..],"rotations":[[..],..],"positions":[[..],..]}` of every frame.
+///
+/// Posing and formatting are this writer's time, and every frame can be done on
+/// its own but for one thing: each quaternion's sign follows the previous
+/// frame's choice ([`continuous`]). That choice chains multiplicatively (negate
+/// the previous pick and the next one negates too), so pieces of frames are
+/// posed and their signs chosen in parallel as if each piece started afresh;
+/// then, piece by piece, a joint whose first pick disagrees with the end of the
+/// piece before has its signs in that piece inverted; then the pieces are
+/// formatted in parallel and joined in order. The result is the one a single
+/// pass from first frame to last gives.
 fn push_frames(out: &mut Text, figure: &Figure, dance: &Dance) {
+    use rayon::prelude::*;
     let joints = figure.skeleton.joints.len();
-    let mut previous: Vec<Option<DQuat>> = vec![None; joints];
-    let mut poses = Poses::new(figure, dance);
-    // About 60 bytes a joint and frame: a quaternion, a position and punctuation.
-    out.reserve(dance.frame_count() * (joints * 60 + 40));
+    let frames = dance.frame_count();
+    let starts: Vec<usize> = (0..frames).step_by(FRAMES_PER_PIECE).collect();
+    let mut pieces: Vec<Piece> = starts
+        .par_iter()
+        .map(|&start| pose_piece(figure, dance, start, (start + FRAMES_PER_PIECE).min(frames)))
+        .collect();
+    for k in 1..pieces.len() {
+        let (before, after) = pieces.split_at_mut(k);
+        let (prev, piece) = (&before[k - 1], &mut after[0]);
+        let last = prev.rotations.len() - joints;
+        for j in 0..joints {
+            let end = prev.rotations[last + j];
+            let end = if prev.flips[last + j] { -end } else { end };
+            let q = piece.rotations[j];
+            if (continuous(q, Some(end)) != q) != piece.flips[j] {
+                for f in piece.flips.iter_mut().skip(j).step_by(joints) {
+                    *f = !*f;
+                }
+            }
+        }
+    }
+    let texts: Vec<Vec<u8>> = pieces
+        .par_iter()
+        .map(|piece| format_piece(piece, joints))
+        .collect();
+    out.reserve(texts.iter().map(|t| t.len() + 1).sum::<usize>() + 2);
     out.byte(b'[');
-    let mut first = true;
-    while let Some(p) = poses.next_pose() {
-        if !first {
+    for (i, text) in texts.iter().enumerate() {
+        if i > 0 {
             out.byte(b',');
         }
-        first = false;
-        let root = p.world_positions.first().copied().unwrap_or_default();
+        out.bytes(text);
+    }
+    out.byte(b']');
+}
+
+fn pose_piece(figure: &Figure, dance: &Dance, start: usize, end: usize) -> Piece {
+    let joints = figure.skeleton.joints.len();
+    let n = (end - start) * joints;
+    let mut piece = Piece {
+        rotations: Vec::with_capacity(n),
+        positions: Vec::with_capacity(n),
+        flips: Vec::with_capacity(n),
+    };
+    let mut previous: Vec<Option<DQuat>> = vec![None; joints];
+    let mut poses = Poses::over(figure, dance, start..end);
+    while let Some(p) = poses.next_pose() {
+        for (q, prev) in p.local_rotations.iter().zip(previous.iter_mut()) {
+            let chosen = continuous(*q, *prev);
+            piece.flips.push(chosen != *q);
+            *prev = Some(chosen);
+        }
+        piece.rotations.extend_from_slice(&p.local_rotations);
+        piece.positions.extend_from_slice(&p.world_positions);
+    }
+    piece
+}
+
+fn format_piece(piece: &Piece, joints: usize) -> Vec<u8> {
+    let frames = piece.rotations.len() / joints.max(1);
+    // About 60 bytes a joint and frame: a quaternion, a position and punctuation.
+    let mut out = Text::from(Vec::with_capacity(frames * (joints * 60 + 40)));
+    for f in 0..frames {
+        if f > 0 {
+            out.byte(b',');
+        }
+        let range = f * joints..(f + 1) * joints;
+        let root = piece
+            .positions
+            .get(range.start)
+            .copied()
+            .unwrap_or_default();
         out.bytes(b"{\"root\":");
         out.array::<POSITION_DECIMALS>(&root.to_array());
         out.bytes(b",\"rotations\":[");
-        for (j, (q, prev)) in p
-            .local_rotations
-            .iter()
-            .zip(previous.iter_mut())
-            .enumerate()
-        {
-            let q = continuous(*q, *prev);
-            *prev = Some(q);
+        let rotations = piece.rotations[range.clone()].iter();
+        for (j, (q, &flip)) in rotations.zip(&piece.flips[range.clone()]).enumerate() {
+            let q = if flip { -*q } else { *q };
             if j > 0 {
                 out.byte(b',');
             }
             out.array::<ROTATION_DECIMALS>(&q.to_array());
         }
         out.bytes(b"],\"positions\":[");
-        for (j, v) in p.world_positions.iter().enumerate() {
+        for (j, v) in piece.positions[range].iter().enumerate() {
             if j > 0 {
                 out.byte(b',');
             }
@@ -115,7 +193,7 @@ fn push_frames(out: &mut Text, figure: &Figure, dance: &Dance) {
         }
         out.bytes(b"]}");
     }
-    out.byte(b']');
+    out.into_vec()
 }
 
 pub fn write_json_v2(figure: &Figure, dance: &Dance, timeline: &Timeline<'_>) -> Vec<u8> {

@@ -28,14 +28,21 @@ pub struct Poses<'a> {
 
 impl<'a> Poses<'a> {
     pub fn new(figure: &Figure, dance: &'a Dance) -> Poses<'a> {
+        Poses::over(figure, dance, 0..dance.frame_count())
+    }
+
+    /// The frames `range` of the dance only (clamped to its length).
+    pub fn over(figure: &Figure, dance: &'a Dance, range: std::ops::Range<usize>) -> Poses<'a> {
         let plan = FkPlan::new(&figure.skeleton);
         let n = plan.joint_count();
         let width = plan.channel_count().max(1);
+        let total = dance.values.len() / width;
+        let (start, end) = (range.start.min(total), range.end.min(total));
         Poses {
             plan,
             parents: figure.skeleton.joints.iter().map(|j| j.parent).collect(),
             unit_m: figure.unit_m,
-            frames: dance.values.chunks_exact(width),
+            frames: dance.values[start * width..end * width].chunks_exact(width),
             pose: FramePose {
                 local_translations: Vec::with_capacity(n),
                 local_rotations: Vec::with_capacity(n),

@@ -102,8 +102,12 @@ pub async fn open(url: &str) -> Result<SqlitePool, StoreError> {
         .synchronous(SqliteSynchronous::Normal)
         .foreign_keys(true)
         .busy_timeout(Duration::from_secs(10));
+    // No ping before each acquire: a connection to a local file cannot drop, and
+    // the ping is a round trip to the connection's thread, as costly as a status
+    // read itself. A broken connection still fails its query and is replaced.
     let pool = SqlitePoolOptions::new()
         .max_connections(8)
+        .test_before_acquire(false)
         .connect_with(options)
         .await
         .map_err(|source| StoreError::Open {
