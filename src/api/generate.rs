@@ -118,16 +118,7 @@ pub struct Upload {
 /// Everything `POST /generate` checks before a job exists: the content type,
 /// the multipart structure or raw body, the options, the size and the container.
 pub async fn read_upload(req: Request, max: usize) -> Result<Upload, ApiError> {
-    let mime = req
-        .headers()
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .unwrap_or("")
-        .split(';')
-        .next()
-        .unwrap_or("")
-        .trim()
-        .to_ascii_lowercase();
+    let mime = super::media_type(req.headers());
     let (music, content_type, pairs) = if mime == "multipart/form-data" {
         read_multipart(req, max).await?
     } else if mime.starts_with("audio/") || mime == "application/octet-stream" {

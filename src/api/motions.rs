@@ -8,7 +8,7 @@ use std::future::Future;
 use std::pin::Pin;
 
 use axum::extract::{FromRequest, Multipart, Path, Request, State};
-use axum::http::{header, HeaderMap, StatusCode};
+use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde_json::{json, Value};
@@ -157,17 +157,7 @@ pub async fn upload_motion(
 ) -> Result<Response, ApiError> {
     super::require_admin(&state.settings, &headers)?;
     let max = state.settings.max_upload_bytes;
-    let mime = headers
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .map(|s| {
-            s.split(';')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_ascii_lowercase()
-        })
-        .unwrap_or_default();
+    let mime = super::media_type(&headers);
     let query_name = super::query_pairs(req.uri())?
         .into_iter()
         .find(|(k, _)| k == "name")

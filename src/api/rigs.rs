@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 
 use axum::extract::{FromRequest, Multipart, Request, State};
-use axum::http::{header, HeaderMap, StatusCode};
+use axum::http::{HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde_json::{json, Value};
@@ -164,12 +164,7 @@ pub async fn upload_rig(
 ) -> Result<Response, ApiError> {
     super::require_admin(&state.settings, &headers)?;
     let max = state.settings.max_upload_bytes;
-    let mime = headers
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|s| s.split(';').next())
-        .map(|s| s.trim().to_ascii_lowercase())
-        .unwrap_or_default();
+    let mime = super::media_type(&headers);
     let (file_name, bytes, fields) = read_upload(req, &mime, max).await?;
     let (name, opts) = options(file_name, &fields, &bytes)?;
     if bytes.is_empty() {

@@ -16,7 +16,6 @@
 /// A pool of `threads` threads, `nice` steps below the server's priority (0: equal).
 pub struct ComputePool {
     pool: rayon::ThreadPool,
-    nice: i32,
 }
 
 impl ComputePool {
@@ -26,7 +25,7 @@ impl ComputePool {
             .thread_name(|i| format!("dancegraph-job-{i}"))
             .start_handler(move |_| lower_priority(nice))
             .build()?;
-        Ok(ComputePool { pool, nice })
+        Ok(ComputePool { pool })
     }
 
     /// Run `f` on the pool: its own `par_iter`s and `join`s stay on the pool's
@@ -34,17 +33,12 @@ impl ComputePool {
     pub fn run<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
         self.pool.install(f)
     }
-
-    pub fn nice(&self) -> i32 {
-        self.nice
-    }
 }
 
 impl std::fmt::Debug for ComputePool {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ComputePool")
             .field("threads", &self.pool.current_num_threads())
-            .field("nice", &self.nice)
             .finish()
     }
 }
@@ -72,7 +66,7 @@ fn lower_priority(_nice: i32) {}
 
 /// The calling thread's nice value.
 #[cfg(target_os = "linux")]
-pub fn current_nice() -> i32 {
+fn current_nice() -> i32 {
     // SAFETY: as above. getpriority can return -1 legitimately; the tests that
     // read it set values ≥ 0.
     unsafe { libc::getpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t) }
