@@ -300,12 +300,30 @@ fn every_style_is_in_play_and_a_style_restricts_the_dance() {
     assert_eq!(err.code(), "unknown_style");
 }
 
-/// A marker swap in CMU 60_15 (frames ~732-733, the left leg for one frame) is repaired
-/// at ingest: the clip has no jerk spike there any more.
+/// Known pose jumps are repaired at ingest and leave no jerk spike: a marker swap in CMU
+/// 60_15 (frames ~732-733, the left leg for one frame), and in 60_08 a leg snap below the
+/// detector's threshold (frames ~2942-2946, repaired from the manifest) next to two
+/// detected jumps close together (3072-3075 and 3089-3091, repaired as one stretch).
 #[test]
-fn the_known_pose_jump_of_60_15_is_repaired() {
+fn known_pose_jumps_are_repaired_without_a_jerk_spike() {
+    for (name, from, to) in [
+        ("60_15", 720, 750),
+        ("60_08", 2925, 2965),
+        ("60_08", 3060, 3105),
+    ] {
+        let (peak, p95) = jerk_peak(name, from, to);
+        assert!(
+            peak < 5.0 * p95,
+            "{name} frames {from}-{to}: jerk {peak:.3} vs p95 {p95:.3}"
+        );
+    }
+}
+
+/// The largest summed root-relative joint jerk at 30 Hz of a bundled clip (as stored,
+/// cleaned) within frames `from..to`, and the clip's 95th percentile of it.
+fn jerk_peak(name: &str, from: usize, to: usize) -> (f64, f64) {
     let lib = library();
-    let clip = lib.clips.iter().find(|c| c.name == "60_15").unwrap();
+    let clip = lib.clips.iter().find(|c| c.name == name).unwrap();
     let frames = Clip {
         skeleton: lib.skeleton.clone(),
         frame_time: 1.0 / clip.fps,
@@ -327,10 +345,10 @@ fn the_known_pose_jump_of_60_15_is_repaired() {
     let mut sorted = jerk.clone();
     sorted.sort_by(f64::total_cmp);
     let p95 = sorted[(sorted.len() as f64 * 0.95) as usize];
-    let around = jerk[(720 - 6) / 2..(750 - 6) / 2]
+    let around = jerk[(from - 6) / 2..(to - 6) / 2]
         .iter()
         .fold(0.0f64, |a, b| a.max(*b));
-    assert!(around < 5.0 * p95, "jerk {around:.3} vs p95 {p95:.3}");
+    (around, p95)
 }
 
 /// Rendered features follow the playback speed as `motion::features::rendered_at` says:

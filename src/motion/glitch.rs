@@ -115,11 +115,11 @@ pub fn detect(points: &[Vec<DVec3>], joints: &[usize], fps: f64, first: usize) -
     out
 }
 
-/// Replace frames `start..=end` of `clip` by a cubic Hermite curve of each joint's local
-/// transform from frame `start − 1` to frame `end + 1`, with the velocities of the good
-/// frames on either side, so the motion goes through the gap without a kink (rotations as
-/// rotation vectors relative to the frame before the gap). Ranges touching the clip's
-/// ends hold the nearest good frame.
+/// Replace frames `start..=end` of `clip` by a quintic Hermite curve of each joint's local
+/// transform from frame `start − 1` to frame `end + 1`, with the velocities and
+/// accelerations of the good frames on either side, so the motion goes through the gap
+/// without a kink or a jolt (rotations as rotation vectors relative to the frame before
+/// the gap). Ranges touching the clip's ends hold the nearest good frame.
 pub fn repair(clip: &mut Clip, start: usize, end: usize) {
     let n = clip.frame_count();
     if n < 2 || start > end || start >= n {
@@ -142,41 +142,150 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize) {
         }
         return;
     }
-    let fb = frame(&clip.values, b);
-    // The frames just outside the good ends give the velocities.
-    let fa0 = frame(&clip.values, a.saturating_sub(1));
-    let fb1 = frame(&clip.values, (b + 1).min(n - 1));
+    // Each end's velocity and acceleration from a least-squares quadratic over the good
+    // frames beyond it (`END_FIT_S`): mocap is noisy frame to frame, and the curve's
+    // acceleration terms grow with the gap's length squared.
+    let k = ((END_FIT_S * clip.fps()).round() as usize).max(2) + 1;
+    let fit = EndFit::new(k);
+    let before: Vec<Vec<f64>> = (0..k)
+        .map(|i| frame(&clip.values, a.saturating_sub(i)))
+        .collect();
+    let after: Vec<Vec<f64>> = (0..k)
+        .map(|i| frame(&clip.values, (b + i).min(n - 1)))
+        .collect();
     let starts = clip.skeleton.channel_starts();
     let h = (b - a).max(1) as f64;
-    for f in start..=end {
-        let s = (f - a) as f64 / h;
-        let (s2, s3) = (s * s, s * s * s);
-        let (h00, h10, h01, h11) = (
-            2.0 * s3 - 3.0 * s2 + 1.0,
-            s3 - 2.0 * s2 + s,
-            -2.0 * s3 + 3.0 * s2,
-            s3 - s2,
-        );
-        let mut out = vec![0.0; cc];
-        for (j, joint) in clip.skeleton.joints.iter().enumerate() {
-            let (ta, qa) = plan.local(&fa, j);
-            let (tb, qb) = plan.local(&fb, j);
-            let (ta0, qa0) = plan.local(&fa0, j);
-            let (tb1, qb1) = plan.local(&fb1, j);
-            // Rotations as rotation vectors relative to qa (small across a short gap).
+    let joints = clip.skeleton.joints.len();
+    // Per joint: both ends as (value, velocity, acceleration) of the translation and of the
+    // rotation vector relative to the rotation at `a` (small across a short gap).
+    let ends: Vec<[End; 4]> = (0..joints)
+        .map(|j| {
+            let qa = plan.local(&before[0], j).1;
             let rel = |q: glam::DQuat| {
                 let d = qa.inverse() * q;
                 let d = if d.w < 0.0 { -d } else { d };
                 d.to_scaled_axis()
             };
-            let (ra0, rb, rb1) = (rel(qa0), rel(qb), rel(qb1));
-            let r = rb * h01 + (-ra0) * h * h10 + (rb1 - rb) * h * h11;
-            let t = ta * h00 + tb * h01 + (ta - ta0) * h * h10 + (tb1 - tb) * h * h11;
-            let q = qa * glam::DQuat::from_scaled_axis(r);
+            let side = |frames: &[Vec<f64>]| {
+                let (t, r): (Vec<DVec3>, Vec<DVec3>) = frames
+                    .iter()
+                    .map(|f| {
+                        let (t, q) = plan.local(f, j);
+                        (t, rel(q))
+                    })
+                    .unzip();
+                (fit.end(&t), fit.end(&r))
+            };
+            let (ta, ra) = side(&before);
+            let (tb, rb) = side(&after);
+            [ta.backward(), tb, ra.backward(), rb]
+        })
+        .collect();
+    for f in start..=end {
+        let w = QuinticHermite::at((f - a) as f64 / h);
+        let mut out = vec![0.0; cc];
+        for (j, joint) in clip.skeleton.joints.iter().enumerate() {
+            let [ta, tb, ra, rb] = &ends[j];
+            let t = w.curve(ta, tb, h);
+            let q = plan.local(&before[0], j).1 * glam::DQuat::from_scaled_axis(w.curve(ra, rb, h));
             let range = starts[j]..starts[j] + joint.channels.len();
             write_local(&joint.channels, t, q, &mut out[range]);
         }
         clip.values[f * cc..(f + 1) * cc].copy_from_slice(&out);
+    }
+}
+
+/// The six quintic Hermite basis weights at `s ∈ [0, 1]`: value, first and second
+/// derivative at each end (docs/motion-features.md).
+#[derive(Debug, Clone, Copy)]
+struct QuinticHermite([f64; 6]);
+
+impl QuinticHermite {
+    fn at(s: f64) -> Self {
+        let (s2, s3) = (s * s, s * s * s);
+        let (s4, s5) = (s3 * s, s3 * s2);
+        QuinticHermite([
+            1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5,
+            s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5,
+            0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5,
+            0.5 * s3 - s4 + 0.5 * s5,
+            -4.0 * s3 + 7.0 * s4 - 3.0 * s5,
+            10.0 * s3 - 15.0 * s4 + 6.0 * s5,
+        ])
+    }
+
+    /// The curve from end `a` to end `b` over `h` frames (derivatives per frame, in the
+    /// direction of increasing frames).
+    fn curve(&self, a: &End, b: &End, h: f64) -> DVec3 {
+        let w = &self.0;
+        a.value * w[0]
+            + a.velocity * (h * w[1])
+            + a.acceleration * (h * h * w[2])
+            + b.acceleration * (h * h * w[3])
+            + b.velocity * (h * w[4])
+            + b.value * w[5]
+    }
+}
+
+/// Seconds of good motion each side of a repair whose quadratic fit gives that end's
+/// velocity and acceleration.
+const END_FIT_S: f64 = 0.1;
+
+/// One end of a repaired stretch: the good frame's value, velocity and acceleration.
+#[derive(Debug, Clone, Copy)]
+struct End {
+    value: DVec3,
+    velocity: DVec3,
+    acceleration: DVec3,
+}
+
+impl End {
+    /// The same end seen from the other side: a fit over frames `a, a−1, …` measures its
+    /// velocity towards earlier frames.
+    fn backward(self) -> End {
+        End {
+            velocity: -self.velocity,
+            ..self
+        }
+    }
+}
+
+/// Least-squares quadratic `c0 + c1·x + c2·x²` through samples at `x = 0, 1, …, k−1`
+/// (frames moving away from the gap): the weights that give `c1` and `2·c2` from them.
+struct EndFit {
+    velocity: Vec<f64>,
+    acceleration: Vec<f64>,
+}
+
+impl EndFit {
+    fn new(k: usize) -> Self {
+        let basis = |x: f64| DVec3::new(1.0, x, x * x);
+        let mut m = glam::DMat3::ZERO;
+        for i in 0..k {
+            let v = basis(i as f64);
+            m += glam::DMat3::from_cols(v * v.x, v * v.y, v * v.z);
+        }
+        let inv = m.inverse();
+        let (velocity, acceleration) = (0..k)
+            .map(|i| {
+                let c = inv * basis(i as f64);
+                (c.y, 2.0 * c.z)
+            })
+            .unzip();
+        EndFit {
+            velocity,
+            acceleration,
+        }
+    }
+
+    /// The end at the first sample: its own value, the fit's derivatives.
+    fn end(&self, samples: &[DVec3]) -> End {
+        let dot = |w: &[f64]| samples.iter().zip(w).map(|(p, w)| *p * *w).sum::<DVec3>();
+        End {
+            value: samples[0],
+            velocity: dot(&self.velocity),
+            acceleration: dot(&self.acceleration),
+        }
     }
 }
 
@@ -207,9 +316,18 @@ pub fn repair_clip(
     // often shaken too, and where the pose jumps and stays (a step, as in CMU 60_15 at
     // frame 733, rather than a jump and back) the curve needs room to spread the step.
     let margin_frames = (MARGIN_S * fps).round() as usize;
-    for r in &found {
-        let margin = if r.peak_ratio > 0.0 { margin_frames } else { 0 };
-        repair(clip, r.start.saturating_sub(margin).max(1), r.end + margin);
+    let spans: Vec<(usize, usize)> = found
+        .iter()
+        .map(|r| {
+            let margin = if r.peak_ratio > 0.0 { margin_frames } else { 0 };
+            (r.start.saturating_sub(margin).max(1), r.end + margin)
+        })
+        .collect();
+    // Spans a margin apart or less are one repair: a curve ending on a few good frames
+    // squeezed between two repairs takes its velocity and acceleration from them, and the
+    // jolt where the curves meet shows in a dance.
+    for (s, e) in merge_spans(spans, margin_frames) {
+        repair(clip, s, e);
     }
     // A repair can leave a smaller step at its edges: look again, a few times.
     for _ in 0..REPASSES {
@@ -226,6 +344,19 @@ pub fn repair_clip(
     found
 }
 
+/// Inclusive spans sorted by start, with those at most `gap` frames apart joined.
+fn merge_spans(mut spans: Vec<(usize, usize)>, gap: usize) -> Vec<(usize, usize)> {
+    spans.sort_unstable();
+    let mut out: Vec<(usize, usize)> = Vec::with_capacity(spans.len());
+    for (s, e) in spans {
+        match out.last_mut() {
+            Some(last) if s <= last.1 + gap + 1 => last.1 = last.1.max(e),
+            _ => out.push((s, e)),
+        }
+    }
+    out
+}
+
 /// Time added on each side of a detected glitch before it is repaired, s.
 const MARGIN_S: f64 = 0.1;
 
@@ -238,6 +369,43 @@ mod tests {
 
     fn track(n: usize, f: impl Fn(usize) -> Vec<DVec3>) -> Vec<Vec<DVec3>> {
         (0..n).map(f).collect()
+    }
+
+    /// An end fitted over 7 frames at `x`, going in `dir`.
+    fn side(p: &dyn Fn(f64) -> DVec3, x: f64, dir: f64) -> End {
+        let samples: Vec<DVec3> = (0..7).map(|i| p(x + dir * i as f64)).collect();
+        EndFit::new(7).end(&samples)
+    }
+
+    #[test]
+    fn the_quintic_curve_reproduces_a_quadratic_through_the_gap() {
+        // A least-squares quadratic fit is exact on a quadratic, and so is a quintic Hermite
+        // curve with exact ends: the repair of a uniformly accelerated motion is that motion.
+        let p = |f: f64| DVec3::new(0.3 + 0.02 * f - 0.004 * f * f, 1.0 - 0.01 * f, 0.5 * f * f);
+        let (a, b) = (10.0, 17.0);
+        let h = b - a;
+        for f in 10..=17 {
+            let w = QuinticHermite::at((f as f64 - a) / h);
+            let got = w.curve(&side(&p, a, -1.0).backward(), &side(&p, b, 1.0), h);
+            assert!(
+                (got - p(f as f64)).length() < 1e-9,
+                "frame {f}: {got} vs {}",
+                p(f as f64)
+            );
+        }
+        // A cubic is not reproduced (the ends' accelerations differ from a quadratic's),
+        // so the check above is not trivially true of any curve.
+        let c = |f: f64| DVec3::splat(0.001 * f * f * f);
+        let w = QuinticHermite::at(2.0 / h);
+        let got = w.curve(&side(&c, a, -1.0).backward(), &side(&c, b, 1.0), h);
+        assert!((got - c(12.0)).length() > 1e-6);
+    }
+
+    #[test]
+    fn spans_a_margin_apart_are_one_repair() {
+        let spans = vec![(20, 22), (1, 5), (8, 10), (4, 6)];
+        assert_eq!(merge_spans(spans.clone(), 2), vec![(1, 10), (20, 22)]);
+        assert_eq!(merge_spans(spans, 0), vec![(1, 6), (8, 10), (20, 22)]);
     }
 
     #[test]
