@@ -46,6 +46,46 @@ use crate::music::MusicAnalysis;
 use crate::store::Library;
 use crate::synthesis::{synthesize, DanceSegment, SynthesisOptions};
 
+/// The accents of every clip `segments` play, as `rig` shows them, over the frames they
+/// play (clips not played: `None`).
+fn accents_on_rig(
+    library: &Library,
+    segments: &[DanceSegment],
+    rig: &crate::rig::Rig,
+) -> Result<Vec<Option<Vec<crate::motion::Accent>>>, GenerateError> {
+    use rayon::prelude::*;
+    let graph = &library.graph;
+    let mut ranges: Vec<Vec<(usize, usize)>> = vec![Vec::new(); library.clips.len()];
+    for seg in segments {
+        for &u in &graph.nodes[seg.node].units {
+            let unit = &graph.units[u];
+            let (a, b) = unit.span();
+            ranges[unit.clip].push((a.floor().max(0.0) as usize, b.ceil().max(0.0) as usize));
+        }
+    }
+    let figure = crate::output::Figure::library(library);
+    let roles = crate::rig::retarget::library_roles(&library.skeleton)?;
+    ranges
+        .into_par_iter()
+        .enumerate()
+        .map(|(c, r)| {
+            if r.is_empty() {
+                return Ok(None);
+            }
+            let merged = crate::rig::accents::merge_ranges(r);
+            crate::rig::accents::clip_accents_on_rig(
+                &figure,
+                &roles,
+                &library.clips[c],
+                &merged,
+                rig,
+            )
+            .map(Some)
+            .map_err(GenerateError::from)
+        })
+        .collect()
+}
+
 /// A finished dance, rendered in each format asked for, plus the match report.
 #[derive(Debug, Clone)]
 pub struct Generated {
@@ -336,19 +376,28 @@ pub fn generate_with(
     let (matched, segments) = plan(library, &music, opts).map_err(cancelled)?;
     lap("matching", &mut timings);
 
+    // On a rig, the accents synthesis pins are the rig's own (`rig::accents`).
+    let rig_accents = match &opts.rig {
+        Some(rig) => {
+            check(progress, "measuring accents on the rig", 0.6)?;
+            let a = accents_on_rig(library, &segments, rig)?;
+            lap("rig_accents", &mut timings);
+            Some(a)
+        }
+        None => None,
+    };
+
     check(progress, "synthesising", 0.7)?;
     let synthesis = SynthesisOptions {
         cancel: opts.cancel.clone(),
         ..synthesis.clone()
     };
-    let mut dance = synthesize(
-        &library.source(),
-        &segments,
-        music.duration_s,
-        opts.fps,
-        &synthesis,
-    )
-    .map_err(|e| cancelled(e.into()))?;
+    let source = crate::synthesis::Source {
+        accents: rig_accents.as_deref(),
+        ..library.source()
+    };
+    let mut dance = synthesize(&source, &segments, music.duration_s, opts.fps, &synthesis)
+        .map_err(|e| cancelled(e.into()))?;
     lap("synthesis", &mut timings);
 
     let mut figure = crate::output::Figure::library(library);

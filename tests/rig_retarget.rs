@@ -65,6 +65,18 @@ fn bandai_mapping() -> BTreeMap<String, String> {
     serde_json::from_slice(&rig_fixture("bandai_22_joints.mapping.json")).unwrap()
 }
 
+/// The library dance put on `rig` frame by frame, as it is (no accents of the rig's).
+fn retargeted(rig: &Rig) -> Clip {
+    let (figure, dance) = source_dance();
+    let roles = dancegraph::rig::retarget::library_roles(&figure.skeleton).unwrap();
+    let (f, out, _) = dancegraph::rig::retarget(&figure, &roles, &dance, rig).unwrap();
+    Clip {
+        skeleton: f.skeleton,
+        frame_time: 1.0 / dance.fps,
+        values: out.values,
+    }
+}
+
 fn world(clip: &Clip) -> Vec<Vec<DVec3>> {
     dancegraph::motion::fk::clip_positions_m(clip, 1.0)
 }
@@ -94,7 +106,11 @@ fn worst_bone_angle(
 fn check_real_rig(rig: Rig, joints: usize) {
     let (src, src_report) = source();
     let (tgt, report) = dance(Some(rig.clone()));
+    // The dance made for the rig pins the rig's own accents, so its frames are not the
+    // library dance's: the geometry is checked on the library dance retargeted as it is.
+    let same = retargeted(&rig);
     assert_eq!(tgt.skeleton.joints.len(), joints);
+    assert_eq!(same.skeleton.joints.len(), joints);
     assert_eq!(tgt.frame_count(), src.frame_count());
     let r = &report["rig"];
     assert_eq!(r["rig"], rig.name.as_str());
@@ -107,7 +123,7 @@ fn check_real_rig(rig: Rig, joints: usize) {
         (Role::LeftShoulder, Role::LeftElbow),
         (Role::RightElbow, Role::RightWrist),
     ] {
-        let worst = worst_bone_angle(src, &src_roles, &tgt, &rig, a, b);
+        let worst = worst_bone_angle(src, &src_roles, &same, &rig, a, b);
         assert!(worst < 0.5, "{}: {a:?}→{b:?} off by {worst:.3}°", rig.name);
     }
 
@@ -118,12 +134,12 @@ fn check_real_rig(rig: Rig, joints: usize) {
     let k = leg_t / leg_s;
     assert!((r["root_scale"].as_f64().unwrap() - k).abs() < 1e-9);
     let at = |roles: &[Option<Role>], r: Role| roles.iter().position(|x| *x == Some(r)).unwrap();
-    let (ws, wt) = (world(src), world(&tgt));
+    let (ws, wg) = (world(src), world(&same));
     for side in [Role::LeftAnkle, Role::RightAnkle] {
         let (a, b) = (at(&src_roles, side), at(&rig.roles, side));
         let worst = ws
             .iter()
-            .zip(&wt)
+            .zip(&wg)
             .map(|(s, t)| {
                 let d = t[b] - s[a] * k;
                 (d.x * d.x + d.z * d.z).sqrt()
@@ -174,6 +190,7 @@ fn check_real_rig(rig: Rig, joints: usize) {
         })
         .collect();
     assert!(shared.len() >= 16, "{} shared roles", shared.len());
+    let wt = world(&tgt);
     let envelope = |w: &[Vec<DVec3>], pick: &dyn Fn(&(usize, usize)) -> usize, scale: f64| {
         let fps = src.fps();
         let mut e: Vec<f64> = w
@@ -202,10 +219,17 @@ fn check_real_rig(rig: Rig, joints: usize) {
         s_src.bas_aist_excess,
         s_tgt.bas_aist_excess
     );
-    // On the rig the dance stays on the beat by the margin every dance must keep (the
-    // excess over chance of docs/evaluation.md). It does lose some: a body of other
-    // proportions weighs its joints' speeds differently, and the accents (speed minima)
-    // move; docs/output-formats.md gives the numbers.
+    // On the rig the dance stays on the beat as well as on the library skeleton: synthesis
+    // pins the accents the rig shows (its speed minima over every joint, as `evaluate`
+    // measures them), so BAS over all its joints loses at most 0.02, and over the shared
+    // joints it keeps the margin every dance must keep (docs/evaluation.md).
+    assert!(
+        e_tgt.beats.bas_aist >= e_src.beats.bas_aist - 0.02,
+        "{}: BAS {:.4} on the rig against {:.4} on the library skeleton",
+        rig.name,
+        e_tgt.beats.bas_aist,
+        e_src.beats.bas_aist
+    );
     assert!(
         s_tgt.bas_aist_excess >= 0.25,
         "{}: BAS {:?} on the rig",

@@ -2,6 +2,7 @@
 //! its joints plays which body part ([`roles`]), and the dance put on it by world-space
 //! retargeting ([`retarget`]). Formulas: docs/output-formats.md.
 
+pub mod accents;
 pub mod load;
 pub mod retarget;
 pub mod roles;

@@ -44,6 +44,7 @@ impl Library {
             clips: &self.clips,
             graph: &self.graph,
             unit_m: self.unit_m,
+            accents: None,
             real_unit_m: if real.is_finite() && real > 0.0 {
                 real
             } else {

@@ -13,7 +13,7 @@ use super::timewarp::{Knot, SpeedLimits, Warp};
 use crate::graph::{FloorAlignment, MotionGraph};
 use crate::motion::fk::FkPlan;
 use crate::motion::footlock::{lock_feet_near, FootLockOptions};
-use crate::motion::{Skeleton, StoredClip};
+use crate::motion::{Accent, Skeleton, StoredClip};
 
 /// One window of the dance as matching chose it, on one music segment.
 #[derive(Debug, Clone, PartialEq)]
@@ -126,6 +126,19 @@ pub struct Source<'a> {
     pub unit_m: f64,
     /// Real metres per skeleton unit (foot contacts), when known.
     pub real_unit_m: f64,
+    /// Accents to pin instead of a clip's own, by clip index (`None`: the clip's): those
+    /// of the character the dance is made for (`rig::accents`).
+    pub accents: Option<&'a [Option<Vec<Accent>>]>,
+}
+
+impl Source<'_> {
+    /// The accents synthesis pins for clip `clip`.
+    pub fn accents_of(&self, clip: usize) -> &[Accent] {
+        self.accents
+            .and_then(|a| a.get(clip))
+            .and_then(|a| a.as_deref())
+            .unwrap_or(&self.clips[clip].accents)
+    }
 }
 
 /// A unit on the time line.
@@ -247,12 +260,12 @@ fn build_runs(
             },
             c0,
             c1,
-            &clip.accents,
+            src.accents_of(first.clip),
             clip.fps,
             opts.limits,
         );
-        let accents = clip
-            .accents
+        let accents = src
+            .accents_of(first.clip)
             .iter()
             .filter(|a| a.frame > c0 && a.frame < c1)
             .count();
