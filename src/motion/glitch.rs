@@ -119,8 +119,9 @@ pub fn detect(points: &[Vec<DVec3>], joints: &[usize], fps: f64, first: usize) -
 /// transform from frame `start − 1` to frame `end + 1`, with the velocities and
 /// accelerations of the good frames on either side, so the motion goes through the gap
 /// without a kink or a jolt (rotations as rotation vectors relative to the frame before
-/// the gap). Ranges touching the clip's ends hold the nearest good frame.
-pub fn repair(clip: &mut Clip, start: usize, end: usize) {
+/// the gap). Frames inside `skip` (other stretches being repaired) are left out of the
+/// ends' fits. Ranges touching the clip's ends hold the nearest good frame.
+pub fn repair(clip: &mut Clip, start: usize, end: usize, skip: &[(usize, usize)]) {
     let n = clip.frame_count();
     if n < 2 || start > end || start >= n {
         return;
@@ -146,12 +147,19 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize) {
     // frames beyond it (`END_FIT_S`): mocap is noisy frame to frame, and the curve's
     // acceleration terms grow with the gap's length squared.
     let k = ((END_FIT_S * clip.fps()).round() as usize).max(2) + 1;
-    let fit = EndFit::new(k);
-    let before: Vec<Vec<f64>> = (0..k)
-        .map(|i| frame(&clip.values, a.saturating_sub(i)))
+    let good = |f: usize| !skip.iter().any(|&(s, e)| f >= s && f <= e);
+    let (xa, xb) = (
+        fit_frames(a, k, good, |f, i| f.checked_sub(i)),
+        fit_frames(b, k, good, |f, i| (f + i < n).then_some(f + i)),
+    );
+    let (fit_a, fit_b) = (EndFit::new(&xa), EndFit::new(&xb));
+    let before: Vec<Vec<f64>> = xa
+        .iter()
+        .map(|&x| frame(&clip.values, a - x as usize))
         .collect();
-    let after: Vec<Vec<f64>> = (0..k)
-        .map(|i| frame(&clip.values, (b + i).min(n - 1)))
+    let after: Vec<Vec<f64>> = xb
+        .iter()
+        .map(|&x| frame(&clip.values, b + x as usize))
         .collect();
     let starts = clip.skeleton.channel_starts();
     let h = (b - a).max(1) as f64;
@@ -166,7 +174,7 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize) {
                 let d = if d.w < 0.0 { -d } else { d };
                 d.to_scaled_axis()
             };
-            let side = |frames: &[Vec<f64>]| {
+            let side = |frames: &[Vec<f64>], fit: &EndFit| {
                 let (t, r): (Vec<DVec3>, Vec<DVec3>) = frames
                     .iter()
                     .map(|f| {
@@ -176,8 +184,8 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize) {
                     .unzip();
                 (fit.end(&t), fit.end(&r))
             };
-            let (ta, ra) = side(&before);
-            let (tb, rb) = side(&after);
+            let (ta, ra) = side(&before, &fit_a);
+            let (tb, rb) = side(&after, &fit_b);
             [ta.backward(), tb, ra.backward(), rb]
         })
         .collect();
@@ -193,6 +201,35 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize) {
         }
         clip.values[f * cc..(f + 1) * cc].copy_from_slice(&out);
     }
+}
+
+/// Distances (in frames, from `end` outwards, `step(end, i)` being the frame `i` away)
+/// of up to `k` good frames for an end's fit: `end` itself and then those `good` says, no
+/// further than `4k`; where fewer than three are found, the nearest frames whatever
+/// they hold.
+fn fit_frames(
+    end: usize,
+    k: usize,
+    good: impl Fn(usize) -> bool,
+    step: impl Fn(usize, usize) -> Option<usize>,
+) -> Vec<f64> {
+    let mut xs = vec![0.0];
+    for i in 1..=4 * k {
+        if xs.len() == k {
+            break;
+        }
+        match step(end, i) {
+            Some(f) if good(f) => xs.push(i as f64),
+            Some(_) => {}
+            None => break,
+        }
+    }
+    if xs.len() < 3 {
+        xs = (0..k)
+            .map_while(|i| step(end, i).map(|_| i as f64))
+            .collect();
+    }
+    xs
 }
 
 /// The six quintic Hermite basis weights at `s ∈ [0, 1]`: value, first and second
@@ -250,25 +287,41 @@ impl End {
     }
 }
 
-/// Least-squares quadratic `c0 + c1·x + c2·x²` through samples at `x = 0, 1, …, k−1`
-/// (frames moving away from the gap): the weights that give `c1` and `2·c2` from them.
+/// Least-squares quadratic `c0 + c1·x + c2·x²` through samples at the given `x ≥ 0`
+/// (frames moving away from the gap, `x = 0` the end): the weights that give `c1` and
+/// `2·c2` from them. Fewer than three samples fit a line (one: a constant).
 struct EndFit {
     velocity: Vec<f64>,
     acceleration: Vec<f64>,
 }
 
 impl EndFit {
-    fn new(k: usize) -> Self {
+    fn new(xs: &[f64]) -> Self {
+        let k = xs.len();
+        if k < 3 {
+            // A line through two samples, or nothing to fit.
+            let velocity = if k == 2 {
+                let d = xs[1] - xs[0];
+                vec![-1.0 / d, 1.0 / d]
+            } else {
+                vec![0.0; k]
+            };
+            return EndFit {
+                velocity,
+                acceleration: vec![0.0; k],
+            };
+        }
         let basis = |x: f64| DVec3::new(1.0, x, x * x);
         let mut m = glam::DMat3::ZERO;
-        for i in 0..k {
-            let v = basis(i as f64);
+        for &x in xs {
+            let v = basis(x);
             m += glam::DMat3::from_cols(v * v.x, v * v.y, v * v.z);
         }
         let inv = m.inverse();
-        let (velocity, acceleration) = (0..k)
-            .map(|i| {
-                let c = inv * basis(i as f64);
+        let (velocity, acceleration) = xs
+            .iter()
+            .map(|&x| {
+                let c = inv * basis(x);
                 (c.y, 2.0 * c.z)
             })
             .unzip();
@@ -316,18 +369,31 @@ pub fn repair_clip(
     // often shaken too, and where the pose jumps and stays (a step, as in CMU 60_15 at
     // frame 733, rather than a jump and back) the curve needs room to spread the step.
     let margin_frames = (MARGIN_S * fps).round() as usize;
-    let spans: Vec<(usize, usize)> = found
+    let detected: Vec<(usize, usize)> = found
         .iter()
+        .filter(|r| r.peak_ratio > 0.0)
         .map(|r| {
-            let margin = if r.peak_ratio > 0.0 { margin_frames } else { 0 };
-            (r.start.saturating_sub(margin).max(1), r.end + margin)
+            (
+                r.start.saturating_sub(margin_frames).max(1),
+                r.end + margin_frames,
+            )
         })
         .collect();
-    // Spans a margin apart or less are one repair: a curve ending on a few good frames
-    // squeezed between two repairs takes its velocity and acceleration from them, and the
-    // jolt where the curves meet shows in a dance.
-    for (s, e) in merge_spans(spans, margin_frames) {
-        repair(clip, s, e);
+    // Detected stretches a margin apart or less are one repair: a curve ending on a few
+    // good frames squeezed between two repairs takes its velocity and acceleration from
+    // them, and the jolt where the curves meet shows in a dance. Known ranges are repaired
+    // as given (joined only where they touch), and every end's fit skips the frames of the
+    // other repairs.
+    let mut spans = merge_spans(detected, margin_frames);
+    spans.extend(
+        found
+            .iter()
+            .filter(|r| r.peak_ratio <= 0.0)
+            .map(|r| (r.start.max(1), r.end)),
+    );
+    let spans = merge_spans(spans, 0);
+    for &(s, e) in &spans {
+        repair(clip, s, e, &spans);
     }
     // A repair can leave a smaller step at its edges: look again, a few times.
     for _ in 0..REPASSES {
@@ -335,8 +401,12 @@ pub fn repair_clip(
         if again.is_empty() {
             break;
         }
-        for r in &again {
-            repair(clip, r.start.saturating_sub(1).max(1), r.end + 1);
+        let spans: Vec<(usize, usize)> = again
+            .iter()
+            .map(|r| (r.start.saturating_sub(1).max(1), r.end + 1))
+            .collect();
+        for &(s, e) in &spans {
+            repair(clip, s, e, &spans);
         }
         found.extend(again);
     }
@@ -374,7 +444,8 @@ mod tests {
     /// An end fitted over 7 frames at `x`, going in `dir`.
     fn side(p: &dyn Fn(f64) -> DVec3, x: f64, dir: f64) -> End {
         let samples: Vec<DVec3> = (0..7).map(|i| p(x + dir * i as f64)).collect();
-        EndFit::new(7).end(&samples)
+        let xs: Vec<f64> = (0..7).map(|i| i as f64).collect();
+        EndFit::new(&xs).end(&samples)
     }
 
     #[test]
@@ -399,6 +470,26 @@ mod tests {
         let w = QuinticHermite::at(2.0 / h);
         let got = w.curve(&side(&c, a, -1.0).backward(), &side(&c, b, 1.0), h);
         assert!((got - c(12.0)).length() > 1e-6);
+    }
+
+    #[test]
+    fn an_end_fit_skips_frames_being_repaired() {
+        let good = |f: usize| f != 8 && f != 12;
+        let back = fit_frames(10, 4, good, |f, i| f.checked_sub(i));
+        assert_eq!(back, vec![0.0, 1.0, 3.0, 4.0]);
+        let fwd = fit_frames(10, 4, good, |f, i| (f + i < 13).then_some(f + i));
+        // Frames 11 and 12 only: 12 is bad, so too few good frames; the nearest are used.
+        assert_eq!(fwd, vec![0.0, 1.0, 2.0]);
+        // On a quadratic, a fit over uneven frames is still exact.
+        let xs = [0.0, 1.0, 3.0, 4.0];
+        let p = |x: f64| DVec3::splat(2.0 - 0.5 * x + 0.25 * x * x);
+        let samples: Vec<DVec3> = xs.iter().map(|&x| p(x)).collect();
+        let e = EndFit::new(&xs).end(&samples);
+        assert!((e.velocity - DVec3::splat(-0.5)).length() < 1e-9, "{e:?}");
+        assert!(
+            (e.acceleration - DVec3::splat(0.5)).length() < 1e-9,
+            "{e:?}"
+        );
     }
 
     #[test]
