@@ -5,6 +5,7 @@
 //! beats (`align`), is placed on the floor where the previous run ended, and is blended
 //! into the next over one beat that starts (or ends) on the seam's beat.
 
+use glam::DQuat;
 use serde::Serialize;
 
 use super::align::{align, BeatGrid};
@@ -385,6 +386,9 @@ pub fn synthesize(
         ..WarpReport::default()
     };
     let mut prev: Option<(usize, f64)> = None;
+    // Per blend (by the run it leads into): each joint's rotation from the old pose to the
+    // new one on the previous frame, so the blend keeps turning the same way round.
+    let mut turns: Vec<Option<Vec<DQuat>>> = vec![None; runs.len()];
     for i in 0..frames {
         opts.cancel.check()?;
         let t = i as f64 / fps;
@@ -405,7 +409,7 @@ pub fn synthesize(
                 (pose, pose_of(r + 1, t))
             };
             let u = (t - b.from) / (b.to - b.from);
-            pose = before.blend(&after, blend_weight(u));
+            pose = before.blend_continuing(&after, blend_weight(u), &mut turns[into]);
         }
         pose.to_channels(src.skeleton, &mut values);
         let speed = runs[r].warp.rate_at(t) / src.clips[runs[r].clip].fps;

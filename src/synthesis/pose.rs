@@ -75,6 +75,56 @@ impl Pose {
         }
     }
 
+    /// [`Pose::blend`] over a run of frames: each joint turns from `self` to `other` the
+    /// same way round on every frame. Slerp takes the shorter way, and where two poses hold
+    /// a joint about half a turn apart the shorter way flips sides as they move — the blended
+    /// limb then swings through the other side in one frame (a pop at the elbow or wrist
+    /// mid-blend). So the turn `d = self⁻¹·other` keeps the sign nearest to its value on the
+    /// frame before (`turns`, `None` on a blend's first frame: the shorter way), and the
+    /// blend is `self · d^(1−alpha)`, by angle up to a whole turn.
+    pub fn blend_continuing(
+        &self,
+        other: &Pose,
+        alpha: f64,
+        turns: &mut Option<Vec<DQuat>>,
+    ) -> Pose {
+        let w = 1.0 - alpha;
+        let last = turns.take();
+        let mut now = Vec::with_capacity(self.rotations.len());
+        let rotations = self
+            .rotations
+            .iter()
+            .zip(&other.rotations)
+            .enumerate()
+            .map(|(j, (a, b))| {
+                let mut d = (a.inverse() * *b).normalize();
+                let flip = match last.as_ref().and_then(|l| l.get(j)) {
+                    Some(p) => d.dot(*p) < 0.0,
+                    None => d.w < 0.0,
+                };
+                if flip {
+                    d = -d;
+                }
+                now.push(d);
+                let (axis, angle) = d.to_axis_angle();
+                if angle.abs() < 1e-12 || !axis.is_finite() {
+                    return *a;
+                }
+                (*a * DQuat::from_axis_angle(axis, angle * w)).normalize()
+            })
+            .collect();
+        *turns = Some(now);
+        Pose {
+            translations: self
+                .translations
+                .iter()
+                .zip(&other.translations)
+                .map(|(a, b)| a.lerp(*b, w))
+                .collect(),
+            rotations,
+        }
+    }
+
     /// Channel values in the skeleton's channel layout, appended to `out`.
     pub fn to_channels(&self, skeleton: &Skeleton, out: &mut Vec<f64>) {
         for (j, joint) in skeleton.joints.iter().enumerate() {
@@ -91,3 +141,59 @@ impl Pose {
 }
 
 pub use crate::motion::ease::blend_weight;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One joint: `a` still, `b` turning about Z from 160° to 200° over the frames, so
+    /// the two are half a turn apart midway and the shorter way round flips sides.
+    fn frames() -> Vec<(Pose, Pose)> {
+        (0..=40)
+            .map(|i| {
+                let theta = (160.0 + i as f64).to_radians();
+                let pose = |q: DQuat| Pose {
+                    translations: vec![DVec3::ZERO],
+                    rotations: vec![q],
+                };
+                (pose(DQuat::IDENTITY), pose(DQuat::from_rotation_z(theta)))
+            })
+            .collect()
+    }
+
+    /// Largest angle (degrees) between the blended rotation of consecutive frames.
+    fn largest_step(blended: &[Pose]) -> f64 {
+        blended
+            .windows(2)
+            .map(|w| {
+                w[0].rotations[0]
+                    .angle_between(w[1].rotations[0])
+                    .to_degrees()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn a_blend_keeps_turning_the_same_way_round() {
+        let f = frames();
+        // Half way through the blend: each frame's pose is half of the turn.
+        let plain: Vec<Pose> = f.iter().map(|(a, b)| a.blend(b, 0.5)).collect();
+        let mut turns = None;
+        let continuing: Vec<Pose> = f
+            .iter()
+            .map(|(a, b)| a.blend_continuing(b, 0.5, &mut turns))
+            .collect();
+        // The shorter way flips to the other side where `b` passes half a turn: the limb
+        // swings by most of a half turn in one frame.
+        assert!(largest_step(&plain) > 150.0, "{}", largest_step(&plain));
+        // Kept on one side it moves half a degree a frame, as half of `b`'s turn does.
+        assert!(
+            largest_step(&continuing) < 1.0,
+            "{}",
+            largest_step(&continuing)
+        );
+        // On a blend's first frame it is the shorter way, as `blend` is.
+        let first = f[0].0.blend_continuing(&f[0].1, 0.5, &mut None);
+        assert!(first.rotations[0].angle_between(plain[0].rotations[0]) < 1e-9);
+    }
+}
