@@ -72,7 +72,7 @@ fn accents_on_rig(
             if r.is_empty() {
                 return Ok(None);
             }
-            let merged = crate::rig::accents::merge_ranges(r);
+            let merged = crate::motion::glitch::merge_spans(r, 0);
             crate::rig::accents::clip_accents_on_rig(
                 &figure,
                 &roles,

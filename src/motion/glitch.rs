@@ -415,7 +415,7 @@ pub fn repair_clip(
 }
 
 /// Inclusive spans sorted by start, with those at most `gap` frames apart joined.
-fn merge_spans(mut spans: Vec<(usize, usize)>, gap: usize) -> Vec<(usize, usize)> {
+pub fn merge_spans(mut spans: Vec<(usize, usize)>, gap: usize) -> Vec<(usize, usize)> {
     spans.sort_unstable();
     let mut out: Vec<(usize, usize)> = Vec::with_capacity(spans.len());
     for (s, e) in spans {

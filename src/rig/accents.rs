@@ -19,19 +19,6 @@ use crate::synthesis::{Dance, WarpReport};
 /// with the same window as anywhere else.
 const MARGIN_S: f64 = WINDOW_S + MEAN_WINDOW_S;
 
-/// Inclusive frame ranges sorted and joined where they overlap or touch.
-pub fn merge_ranges(mut ranges: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
-    ranges.sort_unstable();
-    let mut out: Vec<(usize, usize)> = Vec::with_capacity(ranges.len());
-    for (s, e) in ranges {
-        match out.last_mut() {
-            Some(last) if s <= last.1 + 1 => last.1 = last.1.max(e),
-            _ => out.push((s, e)),
-        }
-    }
-    out
-}
-
 /// The accents of `clip` within `ranges` (inclusive clip frames, merged) as the rig shows
 /// them: summed speed over every joint of the rig, as `dancegraph evaluate` measures a
 /// dance written on it.
@@ -83,11 +70,11 @@ pub fn clip_accents_on_rig(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use crate::motion::glitch::merge_spans;
 
     #[test]
     fn ranges_join_where_they_overlap_or_touch() {
         let r = vec![(30, 40), (0, 10), (11, 12), (5, 8), (42, 50)];
-        assert_eq!(merge_ranges(r), vec![(0, 12), (30, 40), (42, 50)]);
+        assert_eq!(merge_spans(r, 0), vec![(0, 12), (30, 40), (42, 50)]);
     }
 }

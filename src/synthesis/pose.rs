@@ -56,23 +56,9 @@ impl Pose {
         self.rotations[0] = DQuat::from_rotation_y(t.theta) * self.rotations[0];
     }
 
-    /// `alpha` of `self` and `1 - alpha` of `other`.
+    /// `alpha` of `self` and `1 - alpha` of `other`, each joint turned the shorter way.
     pub fn blend(&self, other: &Pose, alpha: f64) -> Pose {
-        let w = 1.0 - alpha;
-        Pose {
-            translations: self
-                .translations
-                .iter()
-                .zip(&other.translations)
-                .map(|(a, b)| a.lerp(*b, w))
-                .collect(),
-            rotations: self
-                .rotations
-                .iter()
-                .zip(&other.rotations)
-                .map(|(a, b)| a.slerp(*b, w))
-                .collect(),
-        }
+        self.blend_continuing(other, alpha, &mut None)
     }
 
     /// [`Pose::blend`] over a run of frames: each joint turns from `self` to `other` the
