@@ -164,6 +164,11 @@ pub fn style_option(s: &str) -> Option<String> {
 /// (`matching::MatchOptions::correlation_weight`). A setting: docs/matching.md says what it
 /// means on the two normalised scales; docs/evaluation.md measures what it does.
 pub const CORRELATION_WEIGHT: f64 = 2.0;
+/// Weight of the off-beat term inside the search and step 2
+/// (`matching::MatchOptions::beat_weight`): the same as the correlation term's, so a path
+/// whose every accent falls between the beats costs what a mean deviation of one standard
+/// deviation on every correlation pair costs (docs/matching.md).
+pub const BEAT_WEIGHT: f64 = CORRELATION_WEIGHT;
 /// Beam of the search: wide, with at most two states per last window, so that the
 /// states kept differ in the window they end on (both terms need choice).
 pub const BEAM_WIDTH: usize = 1000;
@@ -211,6 +216,12 @@ pub fn plan(
     let features: Vec<Vec<f64>> = music.segments.iter().map(|s| s.features.clone()).collect();
     let energy: Vec<Vec<f64>> = music.segments.iter().map(|s| s.energy.to_vec()).collect();
     let stats = crate::music::corpus_stats();
+    let on_beat = crate::graph::on_beat::on_beat_shares(&library.graph, |c| {
+        library
+            .clips
+            .get(c)
+            .map_or(&[][..], |clip| &clip.accents[..])
+    });
     let matched = crate::matching::match_song(
         &library.graph,
         &crate::matching::SongMusic {
@@ -224,9 +235,11 @@ pub fn plan(
         &crate::matching::SongFilter {
             style: opts.style.as_deref(),
             segment_s: segment_length_s(&segs),
+            on_beat: &on_beat,
         },
         &crate::matching::MatchOptions {
             correlation_weight: CORRELATION_WEIGHT,
+            beat_weight: BEAT_WEIGHT,
             diversity: CANDIDATE_DIVERSITY,
             beam_width: BEAM_WIDTH,
             per_node: PER_NODE,

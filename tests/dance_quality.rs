@@ -199,6 +199,46 @@ fn a_fast_song_is_danced_at_half_time_on_the_beat() {
     }
 }
 
+/// A slow song (60 BPM, where every window plays near the slowest speed the warp allows
+/// and so cannot be bent onto late beats) is danced on the beat by `matched`: it prefers
+/// windows whose accents sit on their beats (`graph::on_beat`) to the typical one offered.
+#[test]
+fn a_slow_song_is_danced_on_the_beat_with_windows_whose_accents_are_on_their_beats() {
+    let (bytes, m, y) = music("music/main_menu_60bpm.ogg");
+    assert!(m.tempo_bpm < 70.0, "{}", m.tempo_bpm);
+    let lib = library();
+    let (clip, report) = dance(&bytes, &GenerateOptions::default());
+    let e = evaluate(&m, &y, &clip);
+    assert!(e.beats.bas_aist_excess > 0.25, "{:?}", e.beats);
+    let shares = dancegraph::graph::on_beat::on_beat_shares(&lib.graph, |c| &lib.clips[c].accents);
+    let chosen: Vec<f64> = report["segments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| shares[s["node"].as_u64().unwrap() as usize])
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    // The windows this song is offered: same style and speed band as the dance used.
+    let segs = generate::dance_segments(&m);
+    let offered = dancegraph::matching::song_graph(
+        &lib.graph,
+        &dancegraph::matching::SongFilter {
+            style: None,
+            segment_s: generate::segment_length_s(&segs),
+            on_beat: &shares,
+        },
+        1 << 26,
+    )
+    .unwrap();
+    let typical: Vec<f64> = offered.nodes.iter().map(|&g| shares[g]).collect();
+    assert!(
+        mean(&chosen) > mean(&typical),
+        "chosen {chosen:?} against a mean of {:.3} over {} offered",
+        mean(&typical),
+        typical.len()
+    );
+}
+
 /// Foot locking (at the seams) and blending do not move the accents off the beat.
 #[test]
 fn post_passes_keep_the_beat() {

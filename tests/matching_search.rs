@@ -4,8 +4,8 @@ use dancegraph::generate::Strategy;
 use dancegraph::graph::{Edge, MotionGraph, Node};
 use dancegraph::matching::exhaustive::exhaustive_search;
 use dancegraph::matching::{
-    beam_search, choose_path, default_model, ssm, BeamOptions, CorrelationModel, MatchError,
-    MatchOptions, MotionSpace,
+    beam_search, choose_path, default_model, search, ssm, BeamOptions, CorrelationModel,
+    MatchError, MatchOptions, MotionSpace,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -279,6 +279,86 @@ fn correlation_step_picks_the_candidate_with_the_smallest_deviation() {
     assert!(reranked.correlation_cost <= model_cost(&g, &music, &model, &plain.path) + 1e-9);
     assert!(reranked.ssm_difference >= plain.ssm_difference - 1e-9);
     assert!(reranked.ssm_difference <= plain.ssm_difference * 1.5 + 1e-9);
+}
+
+/// The beat term steers the search away from windows whose accents miss the beat, and is
+/// inert at weight 0.
+#[test]
+fn beat_term_avoids_windows_whose_accents_miss_the_beat() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let space =
+        MotionSpace::from_parts(rows(&mut rng, 60, 37), adjacency(&mut rng, 60, 6), 1 << 20)
+            .unwrap();
+    let music = rows(&mut rng, 8, 30);
+    let none = CorrelationModel {
+        name: "none".into(),
+        provenance: String::new(),
+        pairs: vec![],
+    };
+    let run = |off_beat: &[f64], beat_weight: f64| {
+        let opts = MatchOptions {
+            beat_weight,
+            ..MatchOptions::default()
+        };
+        search(
+            &space,
+            &music,
+            &music,
+            off_beat,
+            &none,
+            Strategy::Matched,
+            0,
+            &opts,
+        )
+        .unwrap()
+    };
+    let plain = run(&[], 0.0);
+    // Every window the plain search chose misses the beat; every other one hits it.
+    let mut off_beat = vec![0.0; space.len()];
+    for &i in &plain.path {
+        off_beat[i] = 1.0;
+    }
+    assert_eq!(
+        run(&off_beat, 0.0).path,
+        plain.path,
+        "weight 0 must change nothing"
+    );
+    let steered = run(&off_beat, 1.0);
+    assert!(
+        steered.path.iter().all(|&i| off_beat[i] == 0.0),
+        "{:?} against {:?}",
+        steered.path,
+        plain.path
+    );
+    // Its structure is still far better than a random walk's.
+    let walk = search(
+        &space,
+        &music,
+        &music,
+        &[],
+        &none,
+        Strategy::Random,
+        0,
+        &MatchOptions::default(),
+    )
+    .unwrap();
+    assert!(steered.ssm_difference < walk.ssm_difference);
+    // Shares for the wrong number of windows are refused.
+    let opts = MatchOptions {
+        beat_weight: 1.0,
+        ..MatchOptions::default()
+    };
+    let short = search(
+        &space,
+        &music,
+        &music,
+        &[0.0; 3],
+        &none,
+        Strategy::Matched,
+        0,
+        &opts,
+    );
+    assert!(matches!(short, Err(MatchError::InvalidGraph(_))));
 }
 
 fn model_cost(

@@ -55,6 +55,9 @@ pub struct MatchOptions {
     /// Weight of the correlation deviation (Eq. 12) inside the search, against the SSM
     /// term `C_S / S`; 0 searches on Eq. 8 alone, as the paper's step 1 does.
     pub correlation_weight: f64,
+    /// Weight of the off-beat term inside the search: the mean share of the path's
+    /// accents that no beat can take (`graph::on_beat`); 0 leaves it out.
+    pub beat_weight: f64,
     /// Candidates differ from each other in at least this fraction of segments.
     pub diversity: f64,
     /// Use rayon inside the search.
@@ -73,6 +76,7 @@ impl Default for MatchOptions {
             max_candidates: b.max_candidates,
             cache_bytes: space::DEFAULT_CACHE_BYTES,
             correlation_weight: 0.0,
+            beat_weight: 0.0,
             diversity: b.diversity,
             parallel: b.parallel,
             cancel: b.cancel,
@@ -109,6 +113,9 @@ impl MatchOptions {
         }
         if !(self.correlation_weight.is_finite() && self.correlation_weight >= 0.0) {
             return bad("correlation_weight must be a finite number >= 0");
+        }
+        if !(self.beat_weight.is_finite() && self.beat_weight >= 0.0) {
+            return bad("beat_weight must be a finite number >= 0");
         }
         if !(0.0..=1.0).contains(&self.diversity) {
             return bad("diversity must be within 0..=1");
@@ -229,19 +236,30 @@ pub fn choose_path_in(
         return Err(MatchError::NoSegments);
     }
     let music = normalize::normalise_music(music_features, music_stats.0, music_stats.1)?;
-    search(space, &music, &music, model, strategy, seed, opts)
+    search(space, &music, &music, &[], model, strategy, seed, opts)
 }
 
-/// The correlation deviation (Eq. 12) of putting a node at a segment, as a search cost.
+/// What the search adds to the SSM term for putting a node at a segment: the correlation
+/// deviation (Eq. 12) and the share of the node's accents that will miss the beat.
 struct Deviation<'a> {
     model: &'a CorrelationModel,
     music: &'a [Vec<f64>],
     space: &'a MotionSpace,
     weight: f64,
+    /// Per local node, with its weight (already divided by the segment count).
+    off_beat: &'a [f64],
+    beat_weight: f64,
 }
 
 impl StepCost for Deviation<'_> {
     fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64 {
+        let beat = self
+            .off_beat
+            .get(node)
+            .map_or(0.0, |s| self.beat_weight * s);
+        if self.weight == 0.0 {
+            return beat;
+        }
         let y = self.space.features(node);
         let x = &self.music[t];
         let mut d = 0.0;
@@ -257,7 +275,7 @@ impl StepCost for Deviation<'_> {
                 }
             }
         }
-        self.weight * d
+        self.weight * d + beat
     }
 }
 
@@ -285,11 +303,14 @@ fn diversity(paths: &[&[usize]]) -> f64 {
 }
 
 /// Both steps on normalised music: `music` (segments × 30) for the SSM, `correlates`
-/// (segments × the model's music features) for Eq. 12.
+/// (segments × the model's music features) for Eq. 12, `off_beat` (per node of `space`,
+/// or empty) for the beat term.
+#[allow(clippy::too_many_arguments)]
 pub fn search(
     space: &MotionSpace,
     music: &[Vec<f64>],
     correlates: &[Vec<f64>],
+    off_beat: &[f64],
     model: &CorrelationModel,
     strategy: Strategy,
     seed: u64,
@@ -300,6 +321,13 @@ pub fn search(
         return Err(MatchError::NoSegments);
     }
     model.validate(correlates[0].len(), space.dims())?;
+    if !off_beat.is_empty() && off_beat.len() != space.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} nodes but {} off-beat shares",
+            space.len(),
+            off_beat.len()
+        )));
+    }
     let segments = music.len();
     let music_ssm = ssm(music);
     let motion_rows =
@@ -326,16 +354,23 @@ pub fn search(
             0.0,
         )),
         Strategy::Matched => {
-            // Eq. 12 made dimensionless too: per segment and pair.
+            // Eq. 12 made dimensionless too: per segment and pair; the beat term per
+            // segment.
+            let correlate = opts.correlation_weight > 0.0 && !model.pairs.is_empty();
+            let beat = opts.beat_weight > 0.0 && !off_beat.is_empty();
             let cost = Deviation {
                 model,
                 music: correlates,
                 space,
-                weight: opts.correlation_weight
-                    / (segments as f64 * model.pairs.len().max(1) as f64),
+                weight: if correlate {
+                    opts.correlation_weight / (segments as f64 * model.pairs.len().max(1) as f64)
+                } else {
+                    0.0
+                },
+                off_beat: if beat { off_beat } else { &[] },
+                beat_weight: opts.beat_weight / segments as f64,
             };
-            let extra: Option<&dyn StepCost> =
-                (opts.correlation_weight > 0.0 && !model.pairs.is_empty()).then_some(&cost);
+            let extra: Option<&dyn StepCost> = (correlate || beat).then_some(&cost);
             let found = beam_search_with(space, &music_ssm, segments, extra, &opts.beam());
             opts.cancel.check()?;
             if found.is_empty() {
@@ -343,11 +378,26 @@ pub fn search(
             }
             let count = found.len();
             let spread = diversity(&found.iter().map(|c| c.path.as_slice()).collect::<Vec<_>>());
-            // Step 2: the smallest deviation wins; ties go to the better search cost (the
-            // candidates come best first), so the choice is deterministic.
+            // Step 2: the smallest deviation wins (plus the beat term when there is one,
+            // on the search's scale, so that step 2 does not undo it); ties go to the
+            // better search cost (the candidates come best first), so the choice is
+            // deterministic.
+            let per_pair = 1.0 / (segments as f64 * model.pairs.len().max(1) as f64);
+            let deviation_weight = if correlate {
+                opts.correlation_weight * per_pair
+            } else {
+                per_pair
+            };
+            let step2 = |path: &[usize]| {
+                let d = model.deviation(correlates, &motion_rows(path)) * deviation_weight;
+                d + path
+                    .iter()
+                    .map(|&i| cost.off_beat.get(i).map_or(0.0, |s| cost.beat_weight * s))
+                    .sum::<f64>()
+            };
             let (rank, best) = found
                 .into_iter()
-                .map(|c| (model.deviation(correlates, &motion_rows(&c.path)), c))
+                .map(|c| (step2(&c.path), c))
                 .enumerate()
                 .min_by(|(ia, (da, _)), (ib, (db, _))| da.total_cmp(db).then(ia.cmp(ib)))
                 .map(|(i, (_, c))| (i, c))

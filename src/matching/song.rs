@@ -31,6 +31,9 @@ pub struct SongFilter<'a> {
     pub style: Option<&'a str>,
     /// Typical length of the song's music segments, seconds.
     pub segment_s: f64,
+    /// Share of each graph node's accents that can land on a beat
+    /// (`graph::on_beat::on_beat_shares`); empty: not known, no beat term in the search.
+    pub on_beat: &'a [f64],
 }
 
 /// The windows one song may use, ready for the search.
@@ -45,6 +48,8 @@ pub struct SongGraph {
     pub space: MotionSpace,
     /// The speed band used.
     pub band: (f64, f64),
+    /// Share of each local node's accents that will miss the beat (empty: not known).
+    pub off_beat: Vec<f64>,
 }
 
 impl SongGraph {
@@ -178,6 +183,20 @@ pub fn song_graph(
         }
     }
     let (band, nodes, adjacency) = chosen.ok_or(MatchError::NoPath { segments: 1 })?;
+    let off_beat: Vec<f64> = if filter.on_beat.is_empty() {
+        Vec::new()
+    } else if filter.on_beat.len() != graph.nodes.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} nodes but {} on-beat shares",
+            graph.nodes.len(),
+            filter.on_beat.len()
+        )));
+    } else {
+        nodes
+            .iter()
+            .map(|&g| (1.0 - filter.on_beat[g]).clamp(0.0, 1.0))
+            .collect()
+    };
     let speeds: Vec<f64> = nodes.iter().map(|&g| speed(g)).collect();
     let rendered: Vec<Vec<f64>> = nodes
         .iter()
@@ -200,6 +219,7 @@ pub fn song_graph(
         rendered,
         space,
         band,
+        off_beat,
     })
 }
 
@@ -255,7 +275,16 @@ pub fn match_song(
         .zip(&energy)
         .map(|(a, b)| a.iter().chain(b).copied().collect())
         .collect();
-    let mut result = super::search(&song.space, &z, &correlates, model, strategy, seed, opts)?;
+    let mut result = super::search(
+        &song.space,
+        &z,
+        &correlates,
+        &song.off_beat,
+        model,
+        strategy,
+        seed,
+        opts,
+    )?;
     let speeds = result.path.iter().map(|&i| song.speeds[i]).collect();
     result.path = song.to_graph(&result.path);
     Ok(SongMatch {
