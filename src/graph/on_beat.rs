@@ -20,7 +20,8 @@ pub const SEGMENT_BEATS: f64 = 16.0;
 /// spans. A music beat falls every `beats / SEGMENT_BEATS` motion beats, so at half time
 /// an accent halfway between two motion beats lands on a music beat too, and at double
 /// time only every other motion beat has one. 1 when the window has no accent (nothing
-/// will be missed). `accents_of` gives a clip's accents by clip index.
+/// will be missed). `accents_of` gives a clip's accents by clip index, in frame order (as
+/// `motion::accents` finds them).
 pub fn on_beat_share<'a>(
     graph: &MotionGraph,
     node: &Node,
@@ -38,10 +39,9 @@ pub fn on_beat_share<'a>(
             continue;
         }
         let (first, last) = (bf[0], bf[bf.len() - 1]);
-        for a in accents_of(unit.clip) {
-            if a.frame < first || a.frame >= last {
-                continue;
-            }
+        let accents = accents_of(unit.clip);
+        let from = accents.partition_point(|a| a.frame < first);
+        for a in accents[from..].iter().take_while(|a| a.frame < last) {
             let k = bf.partition_point(|&b| b <= a.frame).clamp(1, bf.len() - 1);
             let period = bf[k] - bf[k - 1];
             if period <= 0.0 {
