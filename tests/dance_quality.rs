@@ -164,6 +164,24 @@ fn a_dance_on_the_beat_scores_high_and_half_a_beat_late_at_chance() {
     );
 }
 
+/// The two descriptions of a song's structure, matching's 30 music features and the
+/// evaluation's log-mel, RMS and onset descriptors, agree on where a real song repeats;
+/// and the agreement compares segment with segment: the descriptors taken in another
+/// order agree far less.
+#[test]
+fn the_two_music_descriptions_agree_on_where_a_real_song_repeats() {
+    use dancegraph::evaluation::structure::{music_agreement, music_descriptors};
+    let (_, m, y) = music("music/mirror_30s.ogg");
+    let d = music_descriptors(&y, &m);
+    assert!(d.len() >= 5, "{} segments", d.len());
+    let a = music_agreement(&d, &m).unwrap();
+    let mut rotated = d.clone();
+    rotated.rotate_left(2);
+    let b = music_agreement(&rotated, &m).unwrap();
+    assert!(a > 0.5 && b < a - 0.3, "in order {a:.3}, rotated {b:.3}");
+    assert_eq!(music_agreement(&d[..2], &m), None);
+}
+
 /// A fast song (144 BPM) is danced at half time, with its accents still on beats.
 #[test]
 fn a_fast_song_is_danced_at_half_time_on_the_beat() {

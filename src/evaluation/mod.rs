@@ -88,7 +88,10 @@ pub fn evaluate(
     let structure = audio.and_then(|y| {
         let m = structure::music_descriptors(y, music);
         let d = structure::motion_descriptors(&joint_positions, &body, fps, music);
-        structure_score(&m, &d, 0)
+        structure_score(&m, &d, 0).map(|s| StructureScore {
+            music_agreement: structure::music_agreement(&m, music),
+            ..s
+        })
     });
     Ok(Evaluation {
         duration_s: clip.duration_s(),

@@ -40,6 +40,28 @@ pub struct StructureScore {
     /// Mantel one-sided p-value: share of shuffles with r at least as high.
     pub mantel_p: f64,
     pub segments: usize,
+    /// Pearson r between this measure's music SSM and the one matching aims at (the 30
+    /// music features, corpus z-scores): how far the two descriptions of the song agree
+    /// on where it repeats. Where they disagree, a dance that follows matching's music
+    /// SSM cannot score high here.
+    pub music_agreement: Option<f64>,
+}
+
+/// [`StructureScore::music_agreement`]: the descriptor SSM of the music against the SSM of
+/// the 30 matching features, z-scored with the music corpus' statistics as matching does.
+pub fn music_agreement(descriptors: &[Vec<f64>], music: &MusicAnalysis) -> Option<f64> {
+    let features: Vec<Vec<f64>> = music.segments.iter().map(|s| s.features.clone()).collect();
+    let s = descriptors.len().min(features.len());
+    if s < 3 {
+        return None;
+    }
+    let stats = crate::music::corpus_stats();
+    let z = crate::matching::normalize::normalise_music(&features[..s], &stats.mean, &stats.std)
+        .ok()?;
+    Some(ssm_correlation(
+        &ssm(&zscore_columns(&descriptors[..s])),
+        &ssm(&z),
+    ))
 }
 
 /// Per music segment: 16 log-mel band means (dB), mean RMS (dB) and mean onset strength,
@@ -221,6 +243,7 @@ pub fn structure_score(
         r,
         mantel_p: (1 + at_least) as f64 / (1 + PERMUTATIONS) as f64,
         segments: s,
+        music_agreement: None,
     })
 }
 
