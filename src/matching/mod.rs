@@ -55,8 +55,8 @@ pub struct MatchOptions {
     /// Weight of the correlation deviation (Eq. 12) inside the search, against the SSM
     /// term `C_S / S`; 0 searches on Eq. 8 alone, as the paper's step 1 does.
     pub correlation_weight: f64,
-    /// Weight of the off-beat term inside the search: the mean share of the path's
-    /// accents that no beat can take (`graph::on_beat`); 0 leaves it out.
+    /// Weight of the off-beat term inside the search and in step 2: the mean share of the
+    /// path's accents that no beat can take (`graph::on_beat`); 0 leaves it out.
     pub beat_weight: f64,
     /// Candidates differ from each other in at least this fraction of segments.
     pub diversity: f64,
