@@ -1,6 +1,7 @@
 //! The 37 features on synthetic motions with hand-computed values, beats and segments on
 //! synthetic and real clips.
 
+use dancegraph::motion::analysis::SNAP_TOLERANCE;
 use dancegraph::motion::beats::{speed_envelope, track};
 use dancegraph::motion::{
     analyze, feature_names, load_file, segment_features, AnalysisOptions, Joint, Skeleton,
@@ -349,8 +350,10 @@ fn real_clips_have_steady_plausible_beats_units_and_segments() {
             .iter()
             .filter(|b| a.accents.iter().any(|x| x.frame == **b))
             .count();
+        // At least half of them do, or half of the accents where the beats outnumber
+        // them (a pulse read at twice the rate of the accents, docs/motion-features.md).
         assert!(
-            on_accent * 2 >= a.beat_frames.len(),
+            on_accent * 2 >= a.beat_frames.len().min(a.accents.len()),
             "{file}: {on_accent} of {} beats on accents",
             a.beat_frames.len()
         );
@@ -374,6 +377,53 @@ fn real_clips_have_steady_plausible_beats_units_and_segments() {
             assert_eq!(w[1].first_beat - w[0].first_beat, 4);
         }
     }
+}
+
+fn analyze_trimmed(
+    clip: &dancegraph::motion::Clip,
+    trim_start: usize,
+) -> Result<dancegraph::motion::analysis::MotionAnalysis, dancegraph::motion::MotionError> {
+    analyze(
+        clip,
+        &AnalysisOptions {
+            trim_start,
+            ..Default::default()
+        },
+    )
+}
+
+/// CMU 93_05 is a Charleston stepping about 200 times a minute. The tempo prior alone
+/// reads it at half that, with every other step halfway between two beats; the octave
+/// check on the accents reads it at its steps, so nearly every accent sits on a beat.
+#[test]
+fn a_fast_charleston_is_read_at_its_steps_not_at_half_of_them() {
+    let clip =
+        load_file(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/motions/cmu/93_05.bvh.gz"))
+            .unwrap();
+    let a = analyze_trimmed(&clip, 5).unwrap();
+    assert!((180.0..=200.0).contains(&a.tempo_bpm), "{}", a.tempo_bpm);
+    let period = 60.0 * a.fps / a.tempo_bpm;
+    let (first, last) = (a.beat_frames[0], a.beat_frames[a.beat_frames.len() - 1]);
+    let inside: Vec<f64> = a
+        .accents
+        .iter()
+        .map(|x| x.frame)
+        .filter(|f| *f >= first && *f <= last)
+        .collect();
+    let on = inside
+        .iter()
+        .filter(|f| {
+            a.beat_frames
+                .iter()
+                .any(|b| (*f - b).abs() <= SNAP_TOLERANCE * period)
+        })
+        .count();
+    assert!(inside.len() >= 8, "{} accents", inside.len());
+    assert!(
+        on as f64 >= 0.8 * inside.len() as f64,
+        "{on} of {} accents on a beat",
+        inside.len()
+    );
 }
 
 #[test]
@@ -401,14 +451,7 @@ fn a_pose_jump_in_real_motion_is_repaired_before_analysis() {
     let d = (clip.values[300 * cc + at] - clean.values[300 * cc + at]).abs();
     assert!(d < 5.0, "{d}");
     // A clip whose trim leaves nothing is too short.
-    let e = analyze(
-        &clip,
-        &AnalysisOptions {
-            trim_start: 10_000,
-            ..Default::default()
-        },
-    )
-    .unwrap_err();
+    let e = analyze_trimmed(&clip, 10_000).unwrap_err();
     assert_eq!(e.code(), "too_short");
 }
 
@@ -423,14 +466,7 @@ fn bundled_library_timing() {
         let t0 = std::time::Instant::now();
         let clip = load_file(&p).unwrap();
         let t1 = std::time::Instant::now();
-        let a = analyze(
-            &clip,
-            &AnalysisOptions {
-                trim_start: 5,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let a = analyze_trimmed(&clip, 5).unwrap();
         let t2 = std::time::Instant::now();
         parse += (t1 - t0).as_secs_f64();
         analysis += (t2 - t1).as_secs_f64();

@@ -5,7 +5,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::accents::{accents, snap_beats, summed_speed, Accent};
-use super::beats::{speed_envelope, track};
+use super::beats::{speed_envelope, track_accented};
 use super::body::BodyMap;
 use super::features::features_with_map;
 use super::fk::clip_points_m;
@@ -143,9 +143,17 @@ pub fn analyze_points(
 ) -> Result<MotionAnalysis, MotionError> {
     let frames = points.len();
     let speed = speed_envelope(points, &body.key_points(), fps);
-    let tracked = track(&speed, fps, opts.trim_start, &[])?;
     let whole_body = summed_speed(points, clip.skeleton.joints.len(), fps);
     let accents = accents(&whole_body, fps, opts.trim_start);
+    let accent_frames: Vec<f64> = accents.iter().map(|a| a.frame).collect();
+    let tracked = track_accented(
+        &speed,
+        fps,
+        opts.trim_start,
+        &[],
+        &accent_frames,
+        SNAP_TOLERANCE,
+    )?;
     let beat_frames = snap_beats(
         &tracked.beat_frames,
         &accents,

@@ -16,6 +16,9 @@ pub const PRIOR_BPM: f64 = 110.0;
 pub const PRIOR_OCTAVES: f64 = 1.0;
 /// DP tightness (Ellis 2007; librosa's default).
 pub const TIGHTNESS: f64 = 100.0;
+/// The pulse is read at twice the tempo when the points halfway between the beats hold
+/// at least this share as many accents as the beats do ([`doubles`]).
+pub const DOUBLE_EVIDENCE: f64 = 0.75;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct BeatTrack {
@@ -216,6 +219,21 @@ pub fn track(
     first: usize,
     avoid: &[(usize, usize)],
 ) -> Result<BeatTrack, MotionError> {
+    track_accented(speed, fps, first, avoid, &[], 0.0)
+}
+
+/// [`track`], then the octave check on the clip's accents (`accent_frames`, clip frames in
+/// order; `tolerance` in beat periods, [`doubles`]): when it calls for twice the tempo,
+/// the points halfway between the beats become beats too (the analysis then snaps every
+/// beat onto a nearby accent, `accents::snap_beats`).
+pub fn track_accented(
+    speed: &[f64],
+    fps: f64,
+    first: usize,
+    avoid: &[(usize, usize)],
+    accent_frames: &[f64],
+    tolerance: f64,
+) -> Result<BeatTrack, MotionError> {
     let n = speed.len();
     if first >= n {
         return Err(MotionError::TooShort {
@@ -242,25 +260,108 @@ pub fn track(
             e.len() as f64 / fps
         ),
     })?;
-    let beats = dp_beats(&o, period);
-    let beat_frames = beats
-        .iter()
-        .map(|&t| {
-            // Sub-frame peak position by a parabola through the neighbours.
-            let mut x = t as f64;
-            if t > 0 && t + 1 < o.len() {
-                let (a, b, c) = (o[t - 1], o[t], o[t + 1]);
-                let den = a - 2.0 * b + c;
-                if b >= a && b >= c && den.abs() > 1e-12 {
-                    x += (0.5 * (a - c) / den).clamp(-0.5, 0.5);
+    let refine = |beats: Vec<usize>| -> Vec<f64> {
+        beats
+            .iter()
+            .map(|&t| {
+                // Sub-frame peak position by a parabola through the neighbours.
+                let mut x = t as f64;
+                if t > 0 && t + 1 < o.len() {
+                    let (a, b, c) = (o[t - 1], o[t], o[t + 1]);
+                    let den = a - 2.0 * b + c;
+                    if b >= a && b >= c && den.abs() > 1e-12 {
+                        x += (0.5 * (a - c) / den).clamp(-0.5, 0.5);
+                    }
                 }
-            }
-            x + first as f64
-        })
-        .collect();
+                x + first as f64
+            })
+            .collect()
+    };
+    let mut period = period;
+    let mut beat_frames = refine(dp_beats(&o, period));
+    if doubles(&beat_frames, 60.0 * fps / period, accent_frames, tolerance) {
+        period *= 0.5;
+        let last = beat_frames[beat_frames.len() - 1];
+        beat_frames = beat_frames
+            .windows(2)
+            .flat_map(|w| [w[0], 0.5 * (w[0] + w[1])])
+            .chain([last])
+            .collect();
+    }
     Ok(BeatTrack {
         tempo_bpm: 60.0 * fps / period,
         period_frames: period,
         beat_frames,
     })
+}
+
+/// Octave check on the accents (docs/motion-features.md, "Motion beats and tempo"): the
+/// tempo prior can settle on half the pulse of a fast dance (a Charleston stepping at
+/// ~200 steps a minute read at ~100), which leaves every other step halfway between two
+/// beats, where the warp cannot pin it. True when the points halfway between the
+/// `beats` hold at least [`DOUBLE_EVIDENCE`] times as many accents (within `tolerance`
+/// beat periods) as the beats do, and twice `tempo_bpm` is within [`MAX_BPM`].
+pub fn doubles(beats: &[f64], tempo_bpm: f64, accent_frames: &[f64], tolerance: f64) -> bool {
+    if beats.len() < 2 || 2.0 * tempo_bpm > MAX_BPM {
+        return false;
+    }
+    let near = |x: f64, span: f64| {
+        let i = accent_frames.partition_point(|&a| a < x - tolerance * span);
+        accent_frames
+            .get(i)
+            .is_some_and(|&a| a <= x + tolerance * span)
+    };
+    let (mut on, mut between) = (0usize, 0usize);
+    for w in beats.windows(2) {
+        let span = w[1] - w[0];
+        on += usize::from(near(w[0], span));
+        between += usize::from(near(0.5 * (w[0] + w[1]), span));
+    }
+    on > 0 && between as f64 >= DOUBLE_EVIDENCE * on as f64
+}
+
+#[cfg(test)]
+mod octave_tests {
+    use super::*;
+
+    const FPS: f64 = 120.0;
+
+    /// Speed dipping every `dip` frames.
+    fn speed(dip: f64, frames: usize) -> Vec<f64> {
+        (0..frames)
+            .map(|i| 1.0 - 0.8 * (2.0 * std::f64::consts::PI * i as f64 / dip).cos())
+            .collect()
+    }
+
+    #[test]
+    fn accents_halfway_between_the_beats_double_the_tempo() {
+        let grid: Vec<f64> = (0..10).map(|i| 10.0 + 72.0 * i as f64).collect();
+        let accents: Vec<f64> = (0..19).map(|i| 10.0 + 36.0 * i as f64 + 1.5).collect();
+        assert!(doubles(&grid, 100.0, &accents, 0.2));
+        // Accents on the beats with a few between: not the pulse.
+        let mut few = grid.clone();
+        few.extend([46.0, 190.0, 334.0]);
+        few.sort_by(f64::total_cmp);
+        assert!(!doubles(&grid, 100.0, &few, 0.2));
+        // Every halfway point accented, but twice 120 BPM is past MAX_BPM.
+        assert!(!doubles(&grid, 120.0, &accents, 0.2));
+        assert!(!doubles(&grid, 100.0, &[], 0.2));
+    }
+
+    #[test]
+    fn a_doubled_track_keeps_a_beat_on_every_dip() {
+        // Dips every 36 frames at 120 fps (200 per minute); the prior at 110 BPM reads
+        // half of that unless the accents say otherwise.
+        let e = speed(36.0, 1200);
+        let plain = track(&e, FPS, 0, &[]).unwrap();
+        let dips: Vec<f64> = (1..33).map(|k| 36.0 * k as f64).collect();
+        let t = track_accented(&e, FPS, 0, &[], &dips, 0.2).unwrap();
+        assert!((plain.tempo_bpm - 100.0).abs() < 3.0, "{}", plain.tempo_bpm);
+        assert!((t.tempo_bpm - 200.0).abs() < 3.0, "{}", t.tempo_bpm);
+        assert!(t.beat_frames.len() > plain.beat_frames.len() * 3 / 2);
+        for b in &t.beat_frames {
+            let off = (b / 36.0 - (b / 36.0).round()).abs() * 36.0;
+            assert!(off < 2.0, "beat {b} is {off} frames from a dip");
+        }
+    }
 }
