@@ -9,6 +9,10 @@
 
 /// Knot tangents at accents are this fraction of the Fritsch–Carlson tangent.
 pub const EASE: f64 = 0.7;
+/// Most passes over the intervals that keep the warp's speed within its limits.
+const SWEEPS: usize = 60;
+/// Values tried for a tangent between its neighbouring secants ([`settle`]).
+const SETTLE_STEPS: usize = 64;
 /// Outside its knots a warp goes straight on when the clip has this much motion left.
 pub const ROOM_S: f64 = 1.0;
 
@@ -83,27 +87,97 @@ fn pchip_tangents(t: &[f64], f: &[f64]) -> Vec<f64> {
     m
 }
 
-/// Largest derivative of the Hermite cubic on an interval of secant `d` with end
-/// tangents `m0`, `m1` (all in the same units).
-fn max_slope(m0: f64, m1: f64, d: f64) -> f64 {
-    // p'(s) = m0·(1 − 4s + 3s²) + m1·(3s² − 2s) + 6d·(s − s²), s ∈ [0, 1].
+/// Smallest and largest derivative of the Hermite cubic on an interval of secant `d`
+/// with end tangents `m0`, `m1` (all in the same units).
+fn slope_range(m0: f64, m1: f64, d: f64) -> (f64, f64) {
+    // p'(s) = m0·(1 − 4s + 3s²) + m1·(3s² − 2s) + 6d·(s − s²), s ∈ [0, 1]: a parabola
+    // in s, so its extremes are at the ends or at its vertex.
     let a = 3.0 * m0 + 3.0 * m1 - 6.0 * d;
     let b = -4.0 * m0 - 2.0 * m1 + 6.0 * d;
     let c = m0;
-    let mut best = m0.max(m1);
-    if a < 0.0 {
+    let (mut lo, mut hi) = (m0.min(m1), m0.max(m1));
+    if a != 0.0 {
         let s = -b / (2.0 * a);
         if (0.0..=1.0).contains(&s) {
-            best = best.max(a * s * s + b * s + c);
+            let v = a * s * s + b * s + c;
+            lo = lo.min(v);
+            hi = hi.max(v);
         }
     }
-    best
+    (lo, hi)
+}
+
+/// How far the speed on an interval (secant `d`, end tangents `m0`, `m1`) leaves the
+/// limits `[lo, hi]` (or its own secant, where that is outside them), relative to them.
+fn excess(m0: f64, m1: f64, d: f64, lo: f64, hi: f64) -> f64 {
+    let (slowest, fastest) = slope_range(m0, m1, d);
+    ((lo.min(d) - slowest) / lo)
+        .max((fastest - hi.max(d)) / hi)
+        .max(0.0)
+}
+
+/// Where the sweeps leave an interval outside the limits (its neighbours' secants pull
+/// the shared tangents the other way: a slow step between two fast ones), move each of
+/// its tangents, one at a time, to the value between the neighbouring secants that
+/// leaves the smaller excess on both sides, until no move helps.
+fn settle(t: &[f64], f: &[f64], m: &mut [f64], lo: f64, hi: f64) {
+    let n = t.len();
+    let d: Vec<f64> = (0..n - 1)
+        .map(|i| (f[i + 1] - f[i]) / (t[i + 1] - t[i]))
+        .collect();
+    for _ in 0..SWEEPS {
+        let mut moved = false;
+        for i in 0..n {
+            let cost = |x: f64, m: &[f64]| {
+                let left = if i > 0 {
+                    excess(m[i - 1], x, d[i - 1], lo, hi)
+                } else {
+                    0.0
+                };
+                let right = if i + 1 < n {
+                    excess(x, m[i + 1], d[i], lo, hi)
+                } else {
+                    0.0
+                };
+                left.max(right)
+            };
+            let now = cost(m[i], m);
+            if now <= 1e-12 {
+                continue;
+            }
+            let near = [i.checked_sub(1).map(|j| d[j]), d.get(i).copied()];
+            let (a, b) = near
+                .into_iter()
+                .flatten()
+                .fold((m[i], m[i]), |(a, b), v| (a.min(v), b.max(v)));
+            let (mut best, mut best_cost) = (m[i], now);
+            for k in 0..=SETTLE_STEPS {
+                let x = a + (b - a) * k as f64 / SETTLE_STEPS as f64;
+                let c = cost(x, m);
+                if c < best_cost - 1e-12 {
+                    (best, best_cost) = (x, c);
+                }
+            }
+            if best != m[i] {
+                m[i] = best;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
 }
 
 impl Warp {
     /// The warp through `knots` (strictly increasing in both `t` and `frame`), with the
     /// accents' tangents eased and every tangent kept within `limits` × `fps`.
     pub fn new(knots: &[Knot], fps: f64, limits: SpeedLimits) -> Warp {
+        Self::fit(knots, fps, limits, true)
+    }
+
+    /// [`Warp::new`], with or without [`settle`] after the sweeps.
+    fn fit(knots: &[Knot], fps: f64, limits: SpeedLimits, settle_conflicts: bool) -> Warp {
         let t: Vec<f64> = knots.iter().map(|k| k.t).collect();
         let f: Vec<f64> = knots.iter().map(|k| k.frame).collect();
         if knots.len() < 2 {
@@ -123,18 +197,32 @@ impl Warp {
             }
             *mi = mi.clamp(lo, hi);
         }
-        // Keep the fastest moment of every interval within the limit: pull the tangents
-        // back towards the secant until it is (the secant itself is within the limits
-        // whenever the knots are).
-        for i in 0..t.len() - 1 {
-            let d = (f[i + 1] - f[i]) / (t[i + 1] - t[i]);
-            for _ in 0..30 {
-                if max_slope(m[i], m[i + 1], d) <= hi.max(d) + 1e-9 {
-                    break;
+        // Keep the fastest and the slowest moment of every interval within the limits:
+        // pull the tangents towards the secant until they are (the secant itself is
+        // within the limits whenever the knots are). A large tangent beside a slow step
+        // dips the middle of the step below its secant, an eased one beside a fast step
+        // overshoots it.
+        // A tangent is shared by two intervals, so a pull for one can push the other
+        // out: sweep until none is (two secants far apart at both limits can leave no
+        // C¹ spline inside them; the sweeps then stop at `SWEEPS` with that interval as
+        // close as the pulls bring it).
+        for _ in 0..SWEEPS {
+            let mut pulled = false;
+            for i in 0..t.len() - 1 {
+                let d = (f[i + 1] - f[i]) / (t[i + 1] - t[i]);
+                let (slowest, fastest) = slope_range(m[i], m[i + 1], d);
+                if fastest > hi.max(d) + 1e-9 || slowest < lo.min(d) - 1e-9 {
+                    m[i] = 0.5 * (m[i] + d);
+                    m[i + 1] = 0.5 * (m[i + 1] + d);
+                    pulled = true;
                 }
-                m[i] = 0.5 * (m[i] + d);
-                m[i + 1] = 0.5 * (m[i + 1] + d);
             }
+            if !pulled {
+                break;
+            }
+        }
+        if settle_conflicts {
+            settle(&t, &f, &mut m, lo, hi);
         }
         Warp {
             t,
@@ -273,6 +361,73 @@ mod tests {
             prev = f;
             prev_rate = r;
         }
+    }
+
+    /// 300 random knot sets one beat (0.3-0.7 s) apart, some pinning accents, each step
+    /// at a speed inside the playback limits and within `ratio` of the step before; per
+    /// set, the warp's slowest and fastest speed between its first and last knot over
+    /// the limits (below 1 or above 1 where it leaves them).
+    fn extremes_over_random_knots(ratio: f64, settle_conflicts: bool) -> Vec<(f64, f64)> {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let fps = 120.0;
+        let limits = SpeedLimits::default();
+        (0..300)
+            .map(|_| {
+                let mut k = vec![Knot {
+                    t: 0.0,
+                    frame: 0.0,
+                    accent: false,
+                }];
+                let mut v = 0.68 + 0.81 * next();
+                for _ in 0..8 {
+                    let last = *k.last().unwrap();
+                    let h = 0.3 + 0.4 * next();
+                    k.push(Knot {
+                        t: last.t + h,
+                        frame: last.frame + v * fps * h,
+                        accent: next() < 0.6,
+                    });
+                    let (lo, hi) = ((v / ratio).max(0.68), (v * ratio).min(1.49));
+                    v = lo + (hi - lo) * next();
+                }
+                let w = Warp::fit(&k, fps, limits, settle_conflicts);
+                let end = k.last().unwrap().t;
+                (0..=2000).fold((f64::INFINITY, 0.0f64), |(s, f), i| {
+                    let r = w.rate_at(end * i as f64 / 2000.0) / fps;
+                    (s.min(r / limits.min), f.max(r / limits.max))
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn stays_within_the_limits_between_knots_within_them() {
+        // Steps that change speed gradually: inside the limits everywhere (a large
+        // tangent beside a slow step must not dip the middle of it below the floor).
+        for (slowest, fastest) in extremes_over_random_knots(1.3, true) {
+            assert!(
+                slowest >= 1.0 - 1e-9 && fastest <= 1.0 + 1e-9,
+                "{slowest} {fastest}"
+            );
+        }
+        // Any steps inside the limits: a slow step between two fast ones can leave no
+        // C¹ spline inside them; settling the shared tangents leaves every set at most
+        // as far out as the sweeps alone, and some much closer.
+        let excess = |(s, f): (f64, f64)| (1.0 - s).max(f - 1.0).max(0.0);
+        let settled = extremes_over_random_knots(f64::INFINITY, true);
+        let swept = extremes_over_random_knots(f64::INFINITY, false);
+        let mut closer = 0;
+        for (a, b) in settled.into_iter().zip(swept) {
+            assert!(excess(a) <= excess(b) + 1e-9, "{a:?} against {b:?}");
+            closer += usize::from(excess(a) < 0.5 * excess(b));
+        }
+        assert!(closer >= 10, "{closer} sets closer");
     }
 
     #[test]
