@@ -87,51 +87,14 @@ fn component(graph: &MotionGraph, keep: &[bool]) -> (Vec<usize>, Vec<Vec<usize>>
     (members, adjacency)
 }
 
-pub fn song_graph(
-    graph: &MotionGraph,
-    filter: &SongFilter<'_>,
-    cache_bytes: usize,
-) -> Result<SongGraph, MatchError> {
-    if graph.nodes.is_empty() {
-        return Err(MatchError::EmptyGraph);
-    }
-    if graph.edges.len() != graph.nodes.len() {
-        return Err(MatchError::InvalidGraph(format!(
-            "{} nodes but {} edge lists",
-            graph.nodes.len(),
-            graph.edges.len()
-        )));
-    }
-    if !(filter.segment_s.is_finite() && filter.segment_s > 0.0) {
-        return Err(MatchError::InvalidOption(format!(
-            "segment length {} s",
-            filter.segment_s
-        )));
-    }
-    let styled: Vec<bool> = graph
-        .nodes
-        .iter()
-        .map(|n| filter.style.is_none_or(|s| n.style.as_deref() == Some(s)))
-        .collect();
-    if !styled.iter().any(|&b| b) {
-        return Err(MatchError::NoStyle(filter.style.unwrap_or("").to_string()));
-    }
-    let speed = |i: usize| graph.nodes[i].duration_s / filter.segment_s;
-    // Each unit gets an equal share of the segment's beats, so every unit (not only the
-    // window on average) must play within the band.
-    let unit_speeds: Vec<(f64, f64)> = graph
-        .nodes
-        .iter()
-        .map(|n| {
-            let share = filter.segment_s / n.units.len().max(1) as f64;
-            n.units
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(lo, hi), &u| {
-                    let s = graph.unit_seconds(u) / share;
-                    (lo.min(s), hi.max(s))
-                })
-        })
-        .collect();
+/// A speed band and the largest strongly connected component of the windows that play
+/// within it, as (band, members, local adjacency).
+type Pick = ((f64, f64), Vec<usize>, Vec<Vec<usize>>);
+
+/// The band a song uses: tier by tier (below), the first band whose component has enough
+/// windows. `styled` marks the windows of the requested style, `unit_speeds` the slowest
+/// and fastest unit of each window at the song's tempo.
+fn pick_band(graph: &MotionGraph, styled: &[bool], unit_speeds: &[(f64, f64)]) -> Option<Pick> {
     // Double time (a window of more than 16 motion beats on a 16-beat segment) puts
     // half its accents between the beats: it is offered only where nothing else fits.
     let double = |i: usize| graph.nodes[i].beats > 16;
@@ -149,7 +112,6 @@ pub fn song_graph(
         (true, &within, MIN_FEW_WINDOWS),
         (true, &|b| !within(b), 1),
     ];
-    type Pick = ((f64, f64), Vec<usize>, Vec<Vec<usize>>);
     let mut chosen: Option<Pick> = None;
     for (allow_double, admits, min_windows) in tiers {
         let mut best: Option<Pick> = None;
@@ -182,7 +144,47 @@ pub fn song_graph(
             }
         }
     }
-    let (band, nodes, adjacency) = chosen.ok_or(MatchError::NoPath { segments: 1 })?;
+    chosen
+}
+
+pub fn song_graph(
+    graph: &MotionGraph,
+    filter: &SongFilter<'_>,
+    cache_bytes: usize,
+) -> Result<SongGraph, MatchError> {
+    super::space::check_graph(graph)?;
+    if !(filter.segment_s.is_finite() && filter.segment_s > 0.0) {
+        return Err(MatchError::InvalidOption(format!(
+            "segment length {} s",
+            filter.segment_s
+        )));
+    }
+    let styled: Vec<bool> = graph
+        .nodes
+        .iter()
+        .map(|n| filter.style.is_none_or(|s| n.style.as_deref() == Some(s)))
+        .collect();
+    if !styled.iter().any(|&b| b) {
+        return Err(MatchError::NoStyle(filter.style.unwrap_or("").to_string()));
+    }
+    let speed = |i: usize| graph.nodes[i].duration_s / filter.segment_s;
+    // Each unit gets an equal share of the segment's beats, so every unit (not only the
+    // window on average) must play within the band.
+    let unit_speeds: Vec<(f64, f64)> = graph
+        .nodes
+        .iter()
+        .map(|n| {
+            let share = filter.segment_s / n.units.len().max(1) as f64;
+            n.units
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(lo, hi), &u| {
+                    let s = graph.unit_seconds(u) / share;
+                    (lo.min(s), hi.max(s))
+                })
+        })
+        .collect();
+    let (band, nodes, adjacency) =
+        pick_band(graph, &styled, &unit_speeds).ok_or(MatchError::NoPath { segments: 1 })?;
     let off_beat: Vec<f64> = if filter.on_beat.is_empty() {
         Vec::new()
     } else if filter.on_beat.len() != graph.nodes.len() {

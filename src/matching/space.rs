@@ -25,19 +25,25 @@ pub struct MotionSpace {
     stats: Option<FeatureStats>,
 }
 
+/// A graph matching can walk: some nodes, and one edge list per node.
+pub(super) fn check_graph(graph: &MotionGraph) -> Result<(), MatchError> {
+    if graph.nodes.is_empty() {
+        return Err(MatchError::EmptyGraph);
+    }
+    if graph.edges.len() != graph.nodes.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} nodes but {} edge lists",
+            graph.nodes.len(),
+            graph.edges.len()
+        )));
+    }
+    Ok(())
+}
+
 impl MotionSpace {
     /// From a graph: motion features z-scored against the graph's own nodes.
     pub fn new(graph: &MotionGraph, cache_bytes: usize) -> Result<Self, MatchError> {
-        if graph.nodes.is_empty() {
-            return Err(MatchError::EmptyGraph);
-        }
-        if graph.edges.len() != graph.nodes.len() {
-            return Err(MatchError::InvalidGraph(format!(
-                "{} nodes but {} edge lists",
-                graph.nodes.len(),
-                graph.edges.len()
-            )));
-        }
+        check_graph(graph)?;
         let stats = graph_stats(graph)?;
         let rows: Vec<Vec<f64>> = graph
             .nodes

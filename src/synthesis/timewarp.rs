@@ -119,8 +119,10 @@ fn excess(m0: f64, m1: f64, d: f64, lo: f64, hi: f64) -> f64 {
 /// Where the sweeps leave an interval outside the limits (its neighbours' secants pull
 /// the shared tangents the other way: a slow step between two fast ones), move each of
 /// its tangents, one at a time, to the value between the neighbouring secants that
-/// leaves the smaller excess on both sides, until no move helps.
-fn settle(t: &[f64], f: &[f64], m: &mut [f64], lo: f64, hi: f64) {
+/// leaves the smaller excess on both sides, until no move helps. The tangent of an
+/// `eased` knot (one pinning an accent) may rise only where one of its intervals
+/// overshoots: filling in the slow-down into a beat would move the accent off it.
+fn settle(t: &[f64], f: &[f64], m: &mut [f64], eased: &[bool], lo: f64, hi: f64) {
     let n = t.len();
     let d: Vec<f64> = (0..n - 1)
         .map(|i| (f[i + 1] - f[i]) / (t[i + 1] - t[i]))
@@ -151,6 +153,15 @@ fn settle(t: &[f64], f: &[f64], m: &mut [f64], lo: f64, hi: f64) {
                 .flatten()
                 .fold((m[i], m[i]), |(a, b), v| (a.min(v), b.max(v)));
             let (mut best, mut best_cost) = (m[i], now);
+            // An eased accent gets faster into its beat only to take an overshoot away
+            // (as the sweeps do), never to fill in a dip.
+            let overshoot = (i > 0 && slope_range(m[i - 1], m[i], d[i - 1]).1 > hi.max(d[i - 1]))
+                || (i + 1 < n && slope_range(m[i], m[i + 1], d[i]).1 > hi.max(d[i]));
+            let b = if eased[i] && !overshoot {
+                b.min(m[i])
+            } else {
+                b
+            };
             for k in 0..=SETTLE_STEPS {
                 let x = a + (b - a) * k as f64 / SETTLE_STEPS as f64;
                 let c = cost(x, m);
@@ -197,23 +208,30 @@ impl Warp {
             }
             *mi = mi.clamp(lo, hi);
         }
-        // Keep the fastest and the slowest moment of every interval within the limits:
-        // pull the tangents towards the secant until they are (the secant itself is
-        // within the limits whenever the knots are). A large tangent beside a slow step
-        // dips the middle of the step below its secant, an eased one beside a fast step
-        // overshoots it.
-        // A tangent is shared by two intervals, so a pull for one can push the other
-        // out: sweep until none is (two secants far apart at both limits can leave no
-        // C¹ spline inside them; the sweeps then stop at `SWEEPS` with that interval as
-        // close as the pulls bring it).
+        // Keep the fastest and the slowest moment of every interval within the limits
+        // by pulling tangents towards the secant (the secant itself is within the limits
+        // whenever the knots are). An eased tangent beside a fast step overshoots it:
+        // both tangents are pulled. A large tangent beside a slow step dips its middle
+        // below the floor: only a tangent above the secant is pulled, so an eased accent
+        // keeps its ease. A tangent is shared by two intervals, so a pull for one can
+        // push the other out: sweep until none is pulled, at most `SWEEPS` times.
         for _ in 0..SWEEPS {
             let mut pulled = false;
             for i in 0..t.len() - 1 {
                 let d = (f[i + 1] - f[i]) / (t[i + 1] - t[i]);
                 let (slowest, fastest) = slope_range(m[i], m[i + 1], d);
-                if fastest > hi.max(d) + 1e-9 || slowest < lo.min(d) - 1e-9 {
+                if fastest > hi.max(d) + 1e-9 {
                     m[i] = 0.5 * (m[i] + d);
                     m[i + 1] = 0.5 * (m[i + 1] + d);
+                    pulled = true;
+                } else if slowest < lo.min(d) - 1e-9 {
+                    // Only a tangent above the secant dips the middle: an eased accent
+                    // below it keeps its ease.
+                    for j in [i, i + 1] {
+                        if m[j] > d {
+                            m[j] = 0.5 * (m[j] + d);
+                        }
+                    }
                     pulled = true;
                 }
             }
@@ -222,7 +240,8 @@ impl Warp {
             }
         }
         if settle_conflicts {
-            settle(&t, &f, &mut m, lo, hi);
+            let eased: Vec<bool> = knots.iter().map(|k| k.accent).collect();
+            settle(&t, &f, &mut m, &eased, lo, hi);
         }
         Warp {
             t,
