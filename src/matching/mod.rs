@@ -251,12 +251,18 @@ struct Deviation<'a> {
     beat_weight: f64,
 }
 
+impl Deviation<'_> {
+    /// The beat term of a node (0 where off-beat shares are not known).
+    fn beat(&self, node: usize) -> f64 {
+        self.off_beat
+            .get(node)
+            .map_or(0.0, |s| self.beat_weight * s)
+    }
+}
+
 impl StepCost for Deviation<'_> {
     fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64 {
-        let beat = self
-            .off_beat
-            .get(node)
-            .map_or(0.0, |s| self.beat_weight * s);
+        let beat = self.beat(node);
         if self.weight == 0.0 {
             return beat;
         }
@@ -390,10 +396,7 @@ pub fn search(
             };
             let step2 = |path: &[usize]| {
                 let d = model.deviation(correlates, &motion_rows(path)) * deviation_weight;
-                d + path
-                    .iter()
-                    .map(|&i| cost.off_beat.get(i).map_or(0.0, |s| cost.beat_weight * s))
-                    .sum::<f64>()
+                d + path.iter().map(|&i| cost.beat(i)).sum::<f64>()
             };
             let (rank, best) = found
                 .into_iter()

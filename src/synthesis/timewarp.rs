@@ -53,10 +53,18 @@ pub struct Warp {
     hi: f64,
 }
 
-fn pchip_tangents(t: &[f64], f: &[f64]) -> Vec<f64> {
+/// Speed of each interval between knots (frames per music second).
+fn secants(t: &[f64], f: &[f64]) -> Vec<f64> {
+    t.windows(2)
+        .zip(f.windows(2))
+        .map(|(t, f)| (f[1] - f[0]) / (t[1] - t[0]))
+        .collect()
+}
+
+/// PCHIP tangents at knots `t` with interval secants `d`.
+fn pchip_tangents(t: &[f64], d: &[f64]) -> Vec<f64> {
     let n = t.len();
     let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    let d: Vec<f64> = (0..n - 1).map(|i| (f[i + 1] - f[i]) / h[i]).collect();
     let mut m = vec![0.0; n];
     if n == 2 {
         m[0] = d[0];
@@ -122,11 +130,9 @@ fn excess(m0: f64, m1: f64, d: f64, lo: f64, hi: f64) -> f64 {
 /// leaves the smaller excess on both sides, until no move helps. The tangent of an
 /// `eased` knot (one pinning an accent) may rise only where one of its intervals
 /// overshoots: filling in the slow-down into a beat would move the accent off it.
-fn settle(t: &[f64], f: &[f64], m: &mut [f64], eased: &[bool], lo: f64, hi: f64) {
-    let n = t.len();
-    let d: Vec<f64> = (0..n - 1)
-        .map(|i| (f[i + 1] - f[i]) / (t[i + 1] - t[i]))
-        .collect();
+/// `d` are the interval secants, `m` the knot tangents.
+fn settle(d: &[f64], m: &mut [f64], eased: &[bool], lo: f64, hi: f64) {
+    let n = m.len();
     for _ in 0..SWEEPS {
         let mut moved = false;
         for i in 0..n {
@@ -200,7 +206,8 @@ impl Warp {
                 hi: f64::INFINITY,
             };
         }
-        let mut m = pchip_tangents(&t, &f);
+        let d = secants(&t, &f);
+        let mut m = pchip_tangents(&t, &d);
         let (lo, hi) = (limits.min * fps, limits.max * fps);
         for (mi, k) in m.iter_mut().zip(knots) {
             if k.accent {
@@ -217,8 +224,7 @@ impl Warp {
         // push the other out: sweep until none is pulled, at most `SWEEPS` times.
         for _ in 0..SWEEPS {
             let mut pulled = false;
-            for i in 0..t.len() - 1 {
-                let d = (f[i + 1] - f[i]) / (t[i + 1] - t[i]);
+            for (i, &d) in d.iter().enumerate() {
                 let (slowest, fastest) = slope_range(m[i], m[i + 1], d);
                 if fastest > hi.max(d) + 1e-9 {
                     m[i] = 0.5 * (m[i] + d);
@@ -241,7 +247,7 @@ impl Warp {
         }
         if settle_conflicts {
             let eased: Vec<bool> = knots.iter().map(|k| k.accent).collect();
-            settle(&t, &f, &mut m, &eased, lo, hi);
+            settle(&d, &mut m, &eased, lo, hi);
         }
         Warp {
             t,
