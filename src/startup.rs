@@ -292,6 +292,17 @@ pub struct Service {
 
 impl Service {
     pub async fn start(config: &Config, engine: Arc<dyn Engine>) -> anyhow::Result<Service> {
+        Self::start_prepared(config, engine, |_| {}).await
+    }
+
+    /// [`Service::start`], with `prepare` called on the library handle after the
+    /// library is loaded and before any worker runs: a library set there is the one
+    /// recovered jobs see (tests serve a library that is not in the database).
+    pub async fn start_prepared(
+        config: &Config,
+        engine: Arc<dyn Engine>,
+        prepare: impl FnOnce(&LibraryHandle),
+    ) -> anyhow::Result<Service> {
         use anyhow::Context as _;
         let pool = crate::store::open(&config.database_url)
             .await
@@ -305,6 +316,7 @@ impl Service {
         if let Err(err) = library.reload(&pool).await {
             tracing::warn!(%err, "no motion library loaded: jobs will fail until one is ingested");
         }
+        prepare(&library);
         let timing = JobTiming {
             lease: config.lease.max(Duration::from_secs(1)),
             nice: config.job_nice,

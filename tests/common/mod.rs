@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 use dancegraph::generate::{GenerateError, GenerateOptions, Generated, OutputFormat, Progress};
-use dancegraph::jobs::{Engine, Pipeline};
+use dancegraph::jobs::{Engine, LibraryHandle, Pipeline};
 use dancegraph::startup::{AppState, Config, Service};
 use dancegraph::store::Library;
 use serde_json::Value;
@@ -99,12 +99,13 @@ pub async fn spawn(config: Config, engine: Arc<dyn Engine>) -> TestServer {
 pub async fn spawn_with(
     config: Config,
     engine: Arc<dyn Engine>,
-    prepare: impl FnOnce(&AppState),
+    prepare: impl FnOnce(&LibraryHandle),
 ) -> TestServer {
-    let service = Service::start(&config, engine)
+    // The library is prepared before the workers start, so that jobs recovered at start
+    // (a restart test) run with it rather than fail for want of one.
+    let service = Service::start_prepared(&config, engine, prepare)
         .await
         .expect("service starts");
-    prepare(&service.state);
     let state = service.state.clone();
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
@@ -388,7 +389,7 @@ pub fn test_library() -> Library {
 }
 
 pub async fn spawn_engine(config: Config, engine: Arc<dyn Engine>) -> TestServer {
-    spawn_with(config, engine, |state| state.library.set(test_library())).await
+    spawn_with(config, engine, |library| library.set(test_library())).await
 }
 
 /// Music for the real pipeline: a click on every beat at `bpm` over a quiet tone,
