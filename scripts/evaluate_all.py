@@ -81,8 +81,8 @@ def main():
 
     print("\n### Expressing the music\n")
     print("| track | segments | energy r matched | energy r random | SSM r report | SSM r BVH | "
-          "structure r matched | structure r random (3) | Mantel p | music SSMs agree | styles |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "structure r matched | structure r random (3) | Mantel p | music SSMs agree | motion SSMs agree | styles |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, m, rs in rows:
         st = m.get("structure") or {}
         rst = [(r.get("structure") or {}).get("r") for r in rs]
@@ -91,7 +91,8 @@ def main():
               f"{fmt(mean([r['energy_correlation'] for r in rs]))} | {fmt(m['report']['ssm_correlation'])} | "
               f"{fmt(m['ssm_correlation'])} | {fmt(st.get('r'))} | "
               f"{' '.join(fmt(x, 2) for x in rst)} | {fmt(st.get('mantel_p'))} | "
-              f"{fmt(st.get('music_agreement'), 2)} | {', '.join(styles)} |")
+              f"{fmt(st.get('music_agreement'), 2)} | {fmt(st.get('motion_agreement'), 2)} | "
+              f"{', '.join(styles)} |")
 
     print("\n### Motion quality\n")
     print("| track | seam jump matched | foot skate matched | foot skate random | jerk ratio matched | "

@@ -88,8 +88,10 @@ pub fn evaluate(
     let structure = audio.and_then(|y| {
         let m = structure::music_descriptors(y, music);
         let d = structure::motion_descriptors(&joint_positions, &body, fps, music);
+        let (_, features) = paired_segment_features(music, clip, &feature_points);
         structure_score(&m, &d, 0).map(|s| StructureScore {
             music_agreement: structure::music_agreement(&m, music),
+            motion_agreement: structure::motion_agreement(&d, &features),
             ..s
         })
     });

@@ -45,6 +45,24 @@ pub struct StructureScore {
     /// on where it repeats. Where they disagree, a dance that follows matching's music
     /// SSM cannot score high here.
     pub music_agreement: Option<f64>,
+    /// Pearson r between this measure's motion SSM and the SSM of the dance's 37 motion
+    /// features (z-scored within the dance): how far the two descriptions of the dance
+    /// agree on where it repeats.
+    pub motion_agreement: Option<f64>,
+}
+
+/// [`StructureScore::motion_agreement`]: the descriptor SSM of the dance against the SSM
+/// of its 37 features per segment; `None` unless every segment has both.
+pub fn motion_agreement(descriptors: &[Vec<f64>], features: &[Vec<f64>]) -> Option<f64> {
+    if descriptors.len() != features.len() || features.len() < 3 {
+        return None;
+    }
+    let stats = crate::matching::normalize::FeatureStats::from_rows(features).ok()?;
+    let z = stats.normalise_rows(features).ok()?;
+    Some(ssm_correlation(
+        &ssm(&zscore_columns(descriptors)),
+        &ssm(&z),
+    ))
 }
 
 /// [`StructureScore::music_agreement`]: the descriptor SSM of the music against the SSM of
@@ -244,6 +262,7 @@ pub fn structure_score(
         mantel_p: (1 + at_least) as f64 / (1 + PERMUTATIONS) as f64,
         segments: s,
         music_agreement: None,
+        motion_agreement: None,
     })
 }
 

@@ -60,6 +60,9 @@ pub struct WarpReport {
     /// Accents pinned to beats, over all accents the runs cover.
     pub pinned_accents: usize,
     pub accents: usize,
+    /// Pins the alignment chose but the warp let go: with them no C¹ warp stays within
+    /// the playback limits (docs/synthesis.md, "Time warp").
+    pub released_pins: usize,
 }
 
 /// The synthesised dance: channel values per frame on the library skeleton.
@@ -159,6 +162,7 @@ struct Run {
     start_s: f64,
     knots: Vec<Knot>,
     accents: usize,
+    released_pins: usize,
 }
 
 /// Blend window of a seam: `[from, to]` in music time.
@@ -270,8 +274,9 @@ fn build_runs(
             .iter()
             .filter(|a| a.frame > c0 && a.frame < c1)
             .count();
-        let warp =
-            Warp::new(&knots, clip.fps, opts.limits).within(0.0, (clip.frame_count - 1) as f64);
+        let chosen = knots.len();
+        let (warp, knots) = Warp::within_limits(&knots, clip.fps, opts.limits);
+        let warp = warp.within(0.0, (clip.frame_count - 1) as f64);
         let place = if r == 0 {
             // The dance starts at the floor origin.
             let start = Pose::sample(&plan, clip, warp.frame_at(0.0)).translations[0];
@@ -289,6 +294,7 @@ fn build_runs(
             warp,
             place,
             start_s: beats[0],
+            released_pins: chosen - knots.len(),
             knots,
             accents,
         });

@@ -193,6 +193,56 @@ impl Warp {
         Self::fit(knots, fps, limits, true)
     }
 
+    /// The warp through as many of `knots` as a C¹ warp within `limits` allows, and the
+    /// knots it keeps. Where the sweeps and [`settle`] leave an interval outside the
+    /// limits (no C¹ cubic through the pins stays inside them: a slow step between two
+    /// fast ones), one inner knot of the worst interval is let go — the one whose removal
+    /// leaves the smaller excess — and the warp is refitted, until every interval is
+    /// within the limits. Two knots always are: their tangents are their secant.
+    pub fn within_limits(knots: &[Knot], fps: f64, limits: SpeedLimits) -> (Warp, Vec<Knot>) {
+        let mut kept = knots.to_vec();
+        loop {
+            let warp = Warp::new(&kept, fps, limits);
+            let Some((i, _)) = warp.worst_interval(fps, limits) else {
+                return (warp, kept);
+            };
+            // Inner knots of interval i (the two ends of the stretch stay).
+            let best = [i, i + 1]
+                .into_iter()
+                .filter(|&j| j > 0 && j + 1 < kept.len())
+                .map(|j| {
+                    let mut fewer = kept.clone();
+                    fewer.remove(j);
+                    let w = Warp::new(&fewer, fps, limits);
+                    (w.total_excess(fps, limits), j, fewer)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            match best {
+                Some((_, _, fewer)) => kept = fewer,
+                None => return (warp, kept),
+            }
+        }
+    }
+
+    /// Excess of each interval over the limits ([`excess`]).
+    fn excesses(&self, fps: f64, limits: SpeedLimits) -> impl Iterator<Item = f64> + '_ {
+        let (lo, hi) = (limits.min * fps, limits.max * fps);
+        let d = secants(&self.t, &self.f);
+        (0..d.len()).map(move |i| excess(self.m[i], self.m[i + 1], d[i], lo, hi))
+    }
+
+    /// The interval leaving the limits furthest, with its excess; `None` within them.
+    fn worst_interval(&self, fps: f64, limits: SpeedLimits) -> Option<(usize, f64)> {
+        self.excesses(fps, limits)
+            .enumerate()
+            .filter(|&(_, e)| e > 1e-9)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    fn total_excess(&self, fps: f64, limits: SpeedLimits) -> f64 {
+        self.excesses(fps, limits).sum()
+    }
+
     /// [`Warp::new`], with or without [`settle`] after the sweeps.
     fn fit(knots: &[Knot], fps: f64, limits: SpeedLimits, settle_conflicts: bool) -> Warp {
         let t: Vec<f64> = knots.iter().map(|k| k.t).collect();
@@ -393,6 +443,16 @@ mod tests {
     /// set, the warp's slowest and fastest speed between its first and last knot over
     /// the limits (below 1 or above 1 where it leaves them).
     fn extremes_over_random_knots(ratio: f64, settle_conflicts: bool) -> Vec<(f64, f64)> {
+        extremes_over_random_knots_of(ratio, |k, fps, limits| {
+            Warp::fit(k, fps, limits, settle_conflicts)
+        })
+    }
+
+    /// [`extremes_over_random_knots`] for any way `fit` of making a warp from knots.
+    fn extremes_over_random_knots_of(
+        ratio: f64,
+        fit: impl Fn(&[Knot], f64, SpeedLimits) -> Warp,
+    ) -> Vec<(f64, f64)> {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut next = || {
             seed ^= seed << 13;
@@ -421,7 +481,7 @@ mod tests {
                     let (lo, hi) = ((v / ratio).max(0.68), (v * ratio).min(1.49));
                     v = lo + (hi - lo) * next();
                 }
-                let w = Warp::fit(&k, fps, limits, settle_conflicts);
+                let w = fit(&k, fps, limits);
                 let end = k.last().unwrap().t;
                 (0..=2000).fold((f64::INFINITY, 0.0f64), |(s, f), i| {
                     let r = w.rate_at(end * i as f64 / 2000.0) / fps;
@@ -453,6 +513,42 @@ mod tests {
             closer += usize::from(excess(a) < 0.5 * excess(b));
         }
         assert!(closer >= 10, "{closer} sets closer");
+    }
+
+    #[test]
+    fn letting_pins_go_keeps_any_steps_within_the_limits() {
+        // A slow step between two fast ones: no C¹ cubic through all four pins stays
+        // inside the limits; letting one inner pin go does, and keeps the ends.
+        let k = knots(&[
+            (0.0, 0.0, false),
+            (0.5, 44.0, true),
+            (1.0, 65.0, true),
+            (1.5, 109.0, true),
+            (2.0, 153.0, false),
+        ]);
+        let all = Warp::new(&k, 60.0, SpeedLimits::default());
+        assert!(all.worst_interval(60.0, SpeedLimits::default()).is_some());
+        let (w, kept) = Warp::within_limits(&k, 60.0, SpeedLimits::default());
+        assert!(kept.len() < k.len() && kept.len() >= 2);
+        assert_eq!((kept[0], *kept.last().unwrap()), (k[0], k[4]));
+        assert!(kept.iter().all(|x| k.contains(x)));
+        for kn in &kept {
+            assert!((w.frame_at(kn.t) - kn.frame).abs() < 1e-9);
+        }
+        for i in 0..=2000 {
+            let r = w.rate_at(i as f64 * 0.001) / 60.0;
+            assert!((0.67 - 1e-9..=1.5 + 1e-9).contains(&r), "{r}");
+        }
+        // Over any steps inside the limits (where the sweeps and the settle alone leave
+        // some sets outside them, test above), every warp is inside them.
+        for (slowest, fastest) in extremes_over_random_knots_of(f64::INFINITY, |k, fps, l| {
+            Warp::within_limits(k, fps, l).0
+        }) {
+            assert!(
+                slowest >= 1.0 - 1e-9 && fastest <= 1.0 + 1e-9,
+                "{slowest} {fastest}"
+            );
+        }
     }
 
     #[test]
