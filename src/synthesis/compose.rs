@@ -389,6 +389,7 @@ pub fn synthesize(
             .map(|r| r.knots.iter().filter(|k| k.accent).count())
             .sum(),
         accents: runs.iter().map(|r| r.accents).sum(),
+        released_pins: runs.iter().map(|r| r.released_pins).sum(),
         ..WarpReport::default()
     };
     let mut prev: Option<(usize, f64)> = None;
