@@ -455,3 +455,38 @@ fn features_as_rendered_follow_the_speed() {
         }
     }
 }
+
+/// Between its beats a dance plays within the playback limits (0.67–1.5×), also where
+/// the pins ask for more than a C¹ warp can give (a slow step between two fast ones):
+/// there the warp lets a pin go, and the report counts it.
+#[test]
+fn a_dance_plays_within_the_playback_limits_letting_pins_go_where_needed() {
+    let (bytes, _, _) = music("music/mirror_30s.ogg");
+    let mut released = 0;
+    for (strategy, seed) in [
+        (Strategy::Matched, 0),
+        (Strategy::Random, 0),
+        (Strategy::Random, 1),
+        (Strategy::Random, 2),
+    ] {
+        let (_, report) = dance(
+            &bytes,
+            &GenerateOptions {
+                strategy,
+                seed,
+                ..Default::default()
+            },
+        );
+        let w = &report["warp"];
+        let (lo, hi) = (
+            w["min_speed"].as_f64().unwrap(),
+            w["max_speed"].as_f64().unwrap(),
+        );
+        assert!(
+            lo >= 0.67 - 1e-6 && hi <= 1.5 + 1e-6,
+            "{strategy:?} {seed}: {w}"
+        );
+        released += w["released_pins"].as_u64().unwrap();
+    }
+    assert!(released > 0, "no pin let go on these four dances");
+}
