@@ -182,6 +182,37 @@ fn the_two_music_descriptions_agree_on_where_a_real_song_repeats() {
     assert_eq!(music_agreement(&d[..2], &m), None);
 }
 
+/// The two descriptions of a dance's structure, its 37 motion features and the
+/// evaluation's speed, acceleration, hand and volume descriptors, agree on where a real
+/// dance repeats; taken in another order, the descriptors agree far less.
+#[test]
+fn the_two_motion_descriptions_agree_on_where_a_real_dance_repeats() {
+    use dancegraph::evaluation::structure::{motion_agreement, motion_descriptors};
+    let (bytes, m, _) = music("music/mirror_30s.ogg");
+    let (clip, _) = dance(&bytes, &GenerateOptions::default());
+    let points = evaluation::feature_points(&clip).unwrap();
+    let joints: Vec<Vec<glam::DVec3>> = points
+        .iter()
+        .map(|p| p[..clip.skeleton.joints.len()].to_vec())
+        .collect();
+    let body = motion::body::BodyMap::find(&clip.skeleton).unwrap();
+    let d = motion_descriptors(&joints, &body, clip.fps(), &m);
+    let (_, features) = evaluation::paired_segment_features(&m, &clip, &points);
+    assert!(
+        d.len() >= 5 && d.len() == features.len(),
+        "{} segments",
+        d.len()
+    );
+    let a = motion_agreement(&d, &features).unwrap();
+    let mut rotated = d.clone();
+    rotated.rotate_left(2);
+    let b = motion_agreement(&rotated, &features).unwrap();
+    eprintln!("motion agreement in order {a:.3}, rotated {b:.3}");
+    assert!(a > 0.5 && b < a - 0.3, "in order {a:.3}, rotated {b:.3}");
+    assert_eq!(motion_agreement(&d[..2], &features[..2]), None);
+    assert_eq!(motion_agreement(&d, &features[1..]), None);
+}
+
 /// A fast song (144 BPM) is danced at half time, with its accents still on beats.
 #[test]
 fn a_fast_song_is_danced_at_half_time_on_the_beat() {
