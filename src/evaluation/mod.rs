@@ -85,13 +85,13 @@ pub fn evaluate(
     let envelope = kinetic_envelope(&joint_positions, fps);
     let body = BodyMap::find(&clip.skeleton)?;
     let foot_skating = foot_skating(&points, fps, [body.left.ankle, body.right.ankle]);
+    let (music_rows, motion_rows) = paired_segment_features(music, clip, &feature_points);
     let structure = audio.and_then(|y| {
         let m = structure::music_descriptors(y, music);
         let d = structure::motion_descriptors(&joint_positions, &body, fps, music);
-        let (_, features) = paired_segment_features(music, clip, &feature_points);
         structure_score(&m, &d, 0).map(|s| StructureScore {
             music_agreement: structure::music_agreement(&m, music),
-            motion_agreement: structure::motion_agreement(&d, &features),
+            motion_agreement: structure::motion_agreement(&d, &motion_rows),
             ..s
         })
     });
@@ -101,7 +101,7 @@ pub fn evaluate(
         music_tempo_bpm: music.tempo_bpm,
         music_beats: music.beats_s.len(),
         beats: BeatScores::compute(&envelope, fps, &music.beats_s),
-        ssm_correlation: ssm_correlation(music, clip, &feature_points),
+        ssm_correlation: ssm_correlation(&music_rows, &motion_rows),
         structure,
         energy_correlation: energy_correlation(music, &envelope, joints, fps),
         jerk_ratio: jerk_ratio(&joint_positions, fps),
@@ -138,22 +138,16 @@ pub fn feature_points(clip: &Clip) -> Result<Vec<Vec<DVec3>>, MotionError> {
     Ok(crate::motion::fk::clip_points_m(clip, scale.unit_m))
 }
 
-fn ssm_correlation(
-    music: &MusicAnalysis,
-    clip: &Clip,
-    feature_points: &[Vec<DVec3>],
-) -> Option<f64> {
-    let (music_rows, motion_rows) = paired_segment_features(music, clip, feature_points);
+/// [`Evaluation::ssm_correlation`] over the [`paired_segment_features`] rows.
+fn ssm_correlation(music_rows: &[Vec<f64>], motion_rows: &[Vec<f64>]) -> Option<f64> {
     if music_rows.len() < 3 {
         return None;
     }
     let stats = crate::music::corpus_stats();
     let music_z =
-        crate::matching::normalize::normalise_music(&music_rows, &stats.mean, &stats.std).ok()?;
-    let motion_stats = crate::matching::normalize::FeatureStats::from_rows(&motion_rows).ok()?;
-    let motion_z = motion_stats.normalise_rows(&motion_rows).ok()?;
+        crate::matching::normalize::normalise_music(music_rows, &stats.mean, &stats.std).ok()?;
     let a = crate::matching::ssm(&music_z);
-    let b = crate::matching::ssm(&motion_z);
+    let b = structure::feature_ssm(motion_rows)?;
     Some(crate::matching::ssm_correlation(&a, &b))
 }
 

@@ -57,12 +57,16 @@ pub fn motion_agreement(descriptors: &[Vec<f64>], features: &[Vec<f64>]) -> Opti
     if descriptors.len() != features.len() || features.len() < 3 {
         return None;
     }
-    let stats = crate::matching::normalize::FeatureStats::from_rows(features).ok()?;
-    let z = stats.normalise_rows(features).ok()?;
     Some(ssm_correlation(
         &ssm(&zscore_columns(descriptors)),
-        &ssm(&z),
+        &feature_ssm(features)?,
     ))
+}
+
+/// The SSM of a dance's 37 motion features per segment, z-scored within the dance.
+pub fn feature_ssm(features: &[Vec<f64>]) -> Option<Vec<f64>> {
+    let stats = crate::matching::normalize::FeatureStats::from_rows(features).ok()?;
+    Some(ssm(&stats.normalise_rows(features).ok()?))
 }
 
 /// [`StructureScore::music_agreement`]: the descriptor SSM of the music against the SSM of

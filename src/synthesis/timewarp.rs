@@ -201,27 +201,26 @@ impl Warp {
     /// within the limits. Two knots always are: their tangents are their secant.
     pub fn within_limits(knots: &[Knot], fps: f64, limits: SpeedLimits) -> (Warp, Vec<Knot>) {
         let mut kept = knots.to_vec();
-        loop {
-            let warp = Warp::new(&kept, fps, limits);
-            let Some((i, _)) = warp.worst_interval(fps, limits) else {
-                return (warp, kept);
-            };
-            // Inner knots of interval i (the two ends of the stretch stay).
-            let best = [i, i + 1]
+        let mut warp = Warp::new(&kept, fps, limits);
+        while let Some((i, _)) = warp.worst_interval(fps, limits) {
+            // Inner knots of interval i (the two ends of the stretch stay); the refit
+            // with the smaller summed excess is the next warp.
+            let Some((_, _, fewer, refit)) = [i, i + 1]
                 .into_iter()
                 .filter(|&j| j > 0 && j + 1 < kept.len())
                 .map(|j| {
                     let mut fewer = kept.clone();
                     fewer.remove(j);
                     let w = Warp::new(&fewer, fps, limits);
-                    (w.total_excess(fps, limits), j, fewer)
+                    (w.total_excess(fps, limits), j, fewer, w)
                 })
-                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            match best {
-                Some((_, _, fewer)) => kept = fewer,
-                None => return (warp, kept),
-            }
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+            else {
+                break;
+            };
+            (kept, warp) = (fewer, refit);
         }
+        (warp, kept)
     }
 
     /// Excess of each interval over the limits ([`excess`]).
