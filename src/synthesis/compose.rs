@@ -172,6 +172,19 @@ struct Blend {
     to: f64,
 }
 
+impl Blend {
+    /// How far `t` is into the blend, `0` at `from`, or `None` outside `[from, to)`.
+    ///
+    /// `from` itself is inside: a blend starting on a seam begins with weight 0, the old
+    /// run's pose, on the frame where the new run has already begun. Leaving it out (as an
+    /// open interval did) showed the new run's pose unblended for that one frame whenever a
+    /// seam fell exactly on a frame time, a pose pop (a forearm 95° off, 16 times the
+    /// dance's 95th percentile of jerk).
+    fn progress(&self, t: f64) -> Option<f64> {
+        (t >= self.from && t < self.to).then(|| (t - self.from) / (self.to - self.from))
+    }
+}
+
 fn slots_of(src: &Source<'_>, segments: &[DanceSegment]) -> Result<Vec<Slot>, SynthesisError> {
     let mut slots = Vec::new();
     for (s, seg) in segments.iter().enumerate() {
@@ -407,15 +420,14 @@ pub fn synthesize(
             (r, blends[r]),
             (r + 1, blends.get(r + 1).copied().unwrap_or(blends[0])),
         ] {
-            if into == 0 || into >= runs.len() || !(t > b.from && t < b.to) {
+            let Some(u) = b.progress(t).filter(|_| into > 0 && into < runs.len()) else {
                 continue;
-            }
+            };
             let (before, after) = if into == r {
                 (pose_of(r - 1, t), pose)
             } else {
                 (pose, pose_of(r + 1, t))
             };
-            let u = (t - b.from) / (b.to - b.from);
             pose = before.blend_continuing(&after, blend_weight(u), &mut turns[into]);
         }
         pose.to_channels(src.skeleton, &mut values);
@@ -516,4 +528,25 @@ fn placements(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Blend;
+
+    #[test]
+    fn a_blend_begins_on_its_first_instant_and_ends_before_its_last() {
+        let b = Blend { from: 1.0, to: 2.0 };
+        assert_eq!(b.progress(1.0), Some(0.0));
+        assert_eq!(b.progress(1.5), Some(0.5));
+        assert_eq!(b.progress(2.0), None);
+        assert_eq!(b.progress(0.999), None);
+        let empty = Blend { from: 1.0, to: 1.0 };
+        assert_eq!(empty.progress(1.0), None);
+        let none = Blend {
+            from: f64::NEG_INFINITY,
+            to: f64::NEG_INFINITY,
+        };
+        assert_eq!(none.progress(0.0), None);
+    }
 }
