@@ -44,12 +44,26 @@ pub enum Command {
     Bench(bench::Args),
 }
 
+/// A command whose output goes to a pipe that closes early (`dancegraph evaluate … | head
+/// -1`) ends quietly, as other command-line tools do, instead of `println!` panicking on
+/// the broken pipe: Rust ignores SIGPIPE, this restores its default. Not for `serve`,
+/// whose closed connections are errors to handle, not a reason to stop.
+fn stop_quietly_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: `signal` only sets the process' disposition for SIGPIPE, and SIG_DFL is a
+    // valid one; no handler of ours runs.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 pub fn run() -> anyhow::Result<()> {
     let cli = Cli::parse();
     // `serve` sets up logging itself, in the format its configuration asks for.
     if !matches!(cli.command, Command::Serve(_)) {
         let text = crate::telemetry::LogFormat::Text;
         crate::telemetry::init(crate::telemetry::DEFAULT_FILTER, text);
+        stop_quietly_on_a_closed_pipe();
     }
     match cli.command {
         Command::Ingest(args) => ingest::run(args),
