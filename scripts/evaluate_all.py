@@ -4,6 +4,10 @@ evaluate every dance from its written BVH, and print the docs/evaluation.md tabl
 
 usage: scripts/evaluate_all.py MUSIC_DIR [--bin target/release/dancegraph]
                                [--database URL] [--style any] [--json OUT]
+                               [--beats-dir DIR]
+
+--beats-dir (repeatable): beat times from another tracker, DIR/<track file name>.txt (one
+time in seconds per line); each dance is also scored against them (`evaluate --beats`).
 """
 import atexit
 import argparse
@@ -33,6 +37,14 @@ def dance(args, db, tmp, track, strategy, seed):
     e = json.loads(run([args.bin, "evaluate", "--music", track, "--bvh", bvh, "--report", rep, "--json"]))
     r = json.loads(rep.read_text())
     e["report"] = r
+    for d in args.beats_dir:
+        other = pathlib.Path(d) / f"{track.name}.txt"
+        if other.exists():
+            o = json.loads(run([args.bin, "evaluate", "--music", track, "--bvh", bvh, "--beats",
+                                other, "--json"]))
+            e.setdefault("other_beats", {})[pathlib.Path(d).name] = {
+                k: o[k] for k in ("bas_aist", "bas_aist_chance", "bas_aist_excess",
+                                  "bas_bailando_excess", "phase_concentration")}
     return e
 
 
@@ -53,6 +65,8 @@ def main():
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--style", default="any")
     ap.add_argument("--json", default=None, help="also write every evaluation here")
+    ap.add_argument("--beats-dir", action="append", default=[],
+                    help="another tracker's beats, <track>.txt (may be repeated)")
     args = ap.parse_args()
     tmp = pathlib.Path(tempfile.mkdtemp())
     # Every dance is written here (~300 MB for the bundled tracks): gone at exit.
@@ -136,7 +150,27 @@ def main():
     print(f"\nEnergy r positive on {pos}/{len(full)} tracks with >= 6 segments; structure r above all "
           f"three random walks on {above}/{len(rows)}; Mantel p < 0.05 on {sig}/{len(eight)} tracks with "
           f">= 8 segments; styles used: {', '.join(styles)}.")
-
+    for label in args.beats_dir:
+        label = pathlib.Path(label).name
+        other = [(n, m, rs) for n, m, rs in rows if label in m.get("other_beats", {})]
+        if not other:
+            continue
+        ob = lambda e: e.get("other_beats", {}).get(label)
+        print(f"\n### Beat alignment against the beats in `{label}` (`--beats-dir`)\n")
+        print("| track | BAS matched | chance | excess matched | excess random (mean of 3) | "
+              "phase conc. matched |")
+        print("|---|---|---|---|---|---|")
+        for name, m, rs in other:
+            o = ob(m)
+            print(f"| {name} | {fmt(o['bas_aist'])} | {fmt(o['bas_aist_chance'])} | "
+                  f"{o['bas_aist_excess']:+.3f} | "
+                  f"{mean([ob(r)['bas_aist_excess'] for r in rs if ob(r)]):+.3f} | "
+                  f"{fmt(o['phase_concentration'], 2)} |")
+        mo = mean([ob(m)["bas_aist_excess"] for _, m, _ in other])
+        mr = mean([ob(r)["bas_aist_excess"] for _, _, rs in other for r in rs if ob(r)])
+        worst = min(ob(m)["bas_aist_excess"] for _, m, _ in other)
+        print(f"\n`{label}`: mean excess over {len(other)} tracks: matched {mo:+.3f}, "
+              f"random {mr:+.3f}; worst matched {worst:+.3f}.")
 
 if __name__ == "__main__":
     main()

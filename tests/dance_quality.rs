@@ -164,6 +164,67 @@ fn a_dance_on_the_beat_scores_high_and_half_a_beat_late_at_chance() {
     );
 }
 
+/// `evaluate --beats` scores the beat measures against beats from elsewhere (another
+/// tracker's) and leaves every other measure alone: given the service's own beats it
+/// agrees with plain `evaluate`; given them half a beat late, the dance is at chance.
+#[test]
+fn evaluate_scores_a_real_dance_against_beats_from_a_file() {
+    use dancegraph::cli::evaluate::{evaluation_of, Args};
+    let name = "race1-jt_0-30s.ogg";
+    let (bytes, m, _) = music(name);
+    let g = generate::generate(
+        library(),
+        &bytes,
+        &GenerateOptions::default(),
+        &mut |_, _| true,
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let bvh = dir.path().join("dance.bvh");
+    std::fs::write(&bvh, g.output(generate::OutputFormat::Bvh).unwrap()).unwrap();
+    let write_beats = |file: &str, beats: &[f64]| {
+        let p = dir.path().join(file);
+        let text: String = beats.iter().map(|b| format!("{b:.4}\n")).collect();
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let args = |beats| Args {
+        music: common::fixture(name),
+        bvh: bvh.clone(),
+        report: None,
+        beats,
+        json: true,
+    };
+    let own = evaluation_of(&args(None)).unwrap();
+    let same = evaluation_of(&args(Some(write_beats("own.txt", &m.beats_s)))).unwrap();
+    assert!(own.beats.bas_aist_excess > 0.3, "{:?}", own.beats);
+    assert!(
+        (same.beats.bas_aist - own.beats.bas_aist).abs() < 1e-3
+            && (same.beats.bas_aist_chance - own.beats.bas_aist_chance).abs() < 1e-3,
+        "{:?} against {:?}",
+        same.beats,
+        own.beats
+    );
+    let mut p: Vec<f64> = m.beats_s.windows(2).map(|w| w[1] - w[0]).collect();
+    p.sort_by(f64::total_cmp);
+    let late: Vec<f64> = m.beats_s.iter().map(|b| b + 0.5 * p[p.len() / 2]).collect();
+    let off = evaluation_of(&args(Some(write_beats("late.txt", &late)))).unwrap();
+    assert!(
+        off.beats.bas_aist <= off.beats.bas_aist_chance + 0.02,
+        "half a beat late: {:?}",
+        off.beats
+    );
+    // The other measures keep the service's own segments.
+    assert_eq!(off.energy_correlation, own.energy_correlation);
+    assert_eq!(off.ssm_correlation, own.ssm_correlation);
+    let bad = write_beats("bad.txt", &[2.0, 1.0]);
+    let err = format!("{:#}", evaluation_of(&args(Some(bad))).unwrap_err());
+    assert!(
+        err.contains("bad.txt") && err.contains("strictly increasing"),
+        "{err}"
+    );
+}
+
 /// The two descriptions of a song's structure, matching's 30 music features and the
 /// evaluation's log-mel, RMS and onset descriptors, agree on where a real song repeats;
 /// and the agreement compares segment with segment: the descriptors taken in another
@@ -288,53 +349,77 @@ fn a_slow_song_is_danced_on_the_beat_with_windows_whose_accents_are_on_their_bea
     );
 }
 
-/// Foot locking (at the seams) and blending do not move the accents off the beat.
+/// Foot locking (at the seams) and blending do not move the accents off the beat: on
+/// three real songs, each pass costs at most 0.03 of BAS on average and 0.05 on any one.
 #[test]
 fn post_passes_keep_the_beat() {
-    let (bytes, m, y) = music("race1-jt_0-30s.ogg");
     let lib = library();
     let opts = GenerateOptions::default();
-    let score = |passes: &dancegraph::synthesis::SynthesisOptions| {
-        let g = generate::generate_with(
-            lib,
-            &bytes,
-            &opts,
-            passes,
-            &[generate::OutputFormat::Bvh],
-            &mut |_, _| true,
-        )
-        .unwrap();
-        evaluate(
-            &m,
-            &y,
-            &motion::parse_bvh(g.output(generate::OutputFormat::Bvh).unwrap()).unwrap(),
-        )
-    };
-    let all = score(&Default::default());
-    let no_lock = score(&dancegraph::synthesis::SynthesisOptions {
-        foot_lock: None,
-        ..Default::default()
-    });
-    let none = score(&dancegraph::synthesis::SynthesisOptions {
-        foot_lock: None,
-        blend_s: 0.0,
-        ..Default::default()
-    });
-    assert!(
-        all.beats.bas_aist >= no_lock.beats.bas_aist - 0.03,
-        "foot locking: {:.3} -> {:.3}",
-        no_lock.beats.bas_aist,
-        all.beats.bas_aist
+    let mut drops = Vec::new();
+    for name in [
+        "race1-jt_0-30s.ogg",
+        "music/mirror_30s.ogg",
+        "music/crossroads_12s.ogg",
+    ] {
+        let (bytes, m, y) = music(name);
+        let score = |passes: &dancegraph::synthesis::SynthesisOptions| {
+            let g = generate::generate_with(
+                lib,
+                &bytes,
+                &opts,
+                passes,
+                &[generate::OutputFormat::Bvh],
+                &mut |_, _| true,
+            )
+            .unwrap();
+            evaluate(
+                &m,
+                &y,
+                &motion::parse_bvh(g.output(generate::OutputFormat::Bvh).unwrap()).unwrap(),
+            )
+        };
+        let all = score(&Default::default());
+        let no_lock = score(&dancegraph::synthesis::SynthesisOptions {
+            foot_lock: None,
+            ..Default::default()
+        });
+        let none = score(&dancegraph::synthesis::SynthesisOptions {
+            foot_lock: None,
+            blend_s: 0.0,
+            ..Default::default()
+        });
+        eprintln!(
+            "{name}: BAS none {:.3}, blends {:.3}, blends + foot lock {:.3}",
+            none.beats.bas_aist, no_lock.beats.bas_aist, all.beats.bas_aist
+        );
+        drops.push((
+            no_lock.beats.bas_aist - all.beats.bas_aist,
+            none.beats.bas_aist - no_lock.beats.bas_aist,
+        ));
+        assert!(
+            all.foot_skating.ratio <= no_lock.foot_skating.ratio,
+            "{name}"
+        );
+        // With blends there is no pop at the seams.
+        assert!(
+            all.jerk_ratio < 5.0,
+            "{name}: jerk ratio {}",
+            all.jerk_ratio
+        );
+    }
+    let n = drops.len() as f64;
+    let (lock, blend) = (
+        drops.iter().map(|d| d.0).sum::<f64>() / n,
+        drops.iter().map(|d| d.1).sum::<f64>() / n,
     );
     assert!(
-        no_lock.beats.bas_aist >= none.beats.bas_aist - 0.03,
-        "blending: {:.3} -> {:.3}",
-        none.beats.bas_aist,
-        no_lock.beats.bas_aist
+        lock <= 0.03 && blend <= 0.03,
+        "mean drop: foot locking {lock:.3}, blending {blend:.3}"
     );
-    assert!(all.foot_skating.ratio <= no_lock.foot_skating.ratio);
-    // With blends there is no pop at the seams.
-    assert!(all.jerk_ratio < 5.0, "jerk ratio {}", all.jerk_ratio);
+    assert!(
+        drops.iter().all(|d| d.0 <= 0.05 && d.1 <= 0.05),
+        "drops (foot locking, blending) {drops:.3?}"
+    );
 }
 
 /// Every style of the bundled library is in the graph, and a style asked for is the only

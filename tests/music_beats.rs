@@ -81,6 +81,71 @@ fn click_track_at_120_bpm() {
     assert!(f > 0.9, "F = {f}, beats {:?}", a.beats_s);
 }
 
+/// Median signed distance (s) from each tracked beat to the nearest of `onsets`.
+fn median_offset(a: &music::MusicAnalysis, onsets: &[f64]) -> f64 {
+    let [before, after] = a.beats_continued;
+    let mut d: Vec<f64> = a.beats_s[before..a.beats_s.len() - after]
+        .iter()
+        .map(|&b| {
+            let near = onsets
+                .iter()
+                .copied()
+                .min_by(|x, y| (x - b).abs().total_cmp(&(y - b).abs()))
+                .unwrap();
+            b - near
+        })
+        .collect();
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
+/// The beats' time base: a beat sits on the sound, not where the onset envelope shows it.
+/// Clicks in silence: within half an onset frame (11.6 ms) of the clicks; kick drums in
+/// noise, where the envelope rises later: at most one onset frame (23.2 ms) after them.
+/// (Before the latency correction, music::ONSET_LATENCY_S: +22 ms and +45 ms.)
+#[test]
+fn beats_sit_on_the_onsets_of_clicks_and_of_kicks_in_noise() {
+    let sr = 22_050usize;
+    // A beat period of exactly 22 onset frames, so the tracker's whole-frame tempo does
+    // not drift against it.
+    let period = 22.0 * 512.0 / sr as f64;
+    let onsets: Vec<f64> = (0..70).map(|k| 1.0 + k as f64 * period).collect();
+    let mut seed = 7u64;
+    let mut noise = || {
+        // xorshift: a fixed, dependency-free white noise in [-1, 1).
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    let len = sr * 38;
+    let mut clicks = vec![0f32; len];
+    let mut kicks: Vec<f32> = (0..len).map(|_| (0.1 * noise()) as f32).collect();
+    for &t in &onsets {
+        let at = (t * sr as f64).round() as usize;
+        for i in 0..(0.15 * sr as f64) as usize {
+            let s = i as f64 / sr as f64;
+            clicks[at + i] += (0.8 * noise() * (-s / 0.005).exp()) as f32;
+            let f = 50.0 + 100.0 * (-s / 0.02).exp();
+            kicks[at + i] +=
+                (0.8 * (2.0 * std::f64::consts::PI * f * s).sin() * (-s / 0.08).exp()) as f32;
+        }
+    }
+    let frame = 512.0 / sr as f64;
+    let c = median_offset(&music::analyze_samples(&clicks).unwrap(), &onsets);
+    assert!(
+        c.abs() <= 0.5 * frame,
+        "clicks: beats {:+.1} ms off",
+        c * 1e3
+    );
+    let k = median_offset(&music::analyze_samples(&kicks).unwrap(), &onsets);
+    assert!(
+        (-0.5 * frame..=1.0 * frame + 1e-3).contains(&k),
+        "kicks in noise: beats {:+.1} ms off",
+        k * 1e3
+    );
+}
+
 /// Full-corpus accuracy table (needs the original tracks): set DANCEGRAPH_MUSIC_DIR to a
 /// folder with the tracks named in `librosa_tracks.json` (searched recursively).
 /// With DANCEGRAPH_WRITE_STATS=1 it also rewrites data/music-corpus-stats.json.

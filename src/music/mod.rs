@@ -27,6 +27,13 @@ pub use stats::{corpus_stats, FeatureStats};
 pub const SAMPLE_RATE: u32 = 22_050;
 /// Beats per segment, as in the paper.
 pub const BEATS_PER_SEGMENT: usize = 16;
+/// How much later than the sound the onset envelope shows an onset, taken off when beat
+/// frames become seconds. The envelope follows librosa, which shifts it by
+/// `lag + n_fft / (2·hop)` = 3 frames although its frames are already centred; a beat then
+/// sits 22 ms after a click in silence, 45 ms after a kick in noise, and on the bundled
+/// tracks 23 ms (median) after Essentia's and 37 ms after madmom's beats. One onset frame
+/// (23 ms) is taken off (docs/music-analysis.md, "Time base").
+pub const ONSET_LATENCY_S: f64 = onset::HOP as f64 / SAMPLE_RATE as f64;
 /// Fewer tracked beats than this means no usable beat.
 const MIN_BEATS: usize = 4;
 /// Mean onset strength (dB of mel flux per frame) below which nothing changes: a steady
@@ -238,7 +245,11 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
     }
     let fr = onset_frame_rate();
     let (beat_frames, before, after) = beats::extend_to_ends(&bt.beat_frames, &bt.onset);
-    let beats_s: Vec<f64> = beat_frames.iter().map(|&f| f as f64 / fr).collect();
+    let beats_s: Vec<f64> = beat_frames
+        .iter()
+        // Beats are at least a period apart, so only the first can fall below 0.
+        .map(|&f| (f as f64 / fr - ONSET_LATENCY_S).max(0.0))
+        .collect();
     let mut segments = Vec::new();
     let mut first = 0;
     while first < beats_s.len() {
