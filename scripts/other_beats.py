@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""Beat times of every track of a music folder from another beat tracker, one file per
+track (OUT_DIR/<track file name>.txt, one time in seconds per line), for
+`scripts/evaluate_all.py --beats-dir OUT_DIR` and `dancegraph evaluate --beats`.
+
+usage: scripts/other_beats.py MUSIC_DIR OUT_DIR --tracker essentia|madmom
+
+essentia: `pip install essentia` (RhythmExtractor2013, multifeature, 44.1 kHz).
+madmom:   madmom 0.16.1 (RNNBeatProcessor + DBNBeatTrackingProcessor, 100 fps). It
+          predates NumPy 1.24 and Python 3.10: use an environment with numpy<1.24 on
+          Python <= 3.9; audio is read with soundfile and resampled to 44.1 kHz here,
+          so no ffmpeg is needed.
+"""
+import argparse
+import pathlib
+import sys
+
+AUDIO = {".ogg", ".wav", ".flac", ".mp3"}
+
+
+def essentia_beats(path):
+    import essentia.standard as es
+    y = es.MonoLoader(filename=str(path), sampleRate=44100)()
+    _, beats, _, _, _ = es.RhythmExtractor2013(method="multifeature")(y)
+    return list(beats)
+
+
+def madmom_beats(path):
+    from math import gcd
+    import numpy as np
+    import soundfile as sf
+    from scipy.signal import resample_poly
+    from madmom.audio.signal import Signal
+    from madmom.features.beats import DBNBeatTrackingProcessor, RNNBeatProcessor
+    data, sr = sf.read(str(path), dtype="float32", always_2d=True)
+    mono = data.mean(axis=1)
+    if sr != 44100:
+        g = gcd(44100, sr)
+        mono = resample_poly(mono, 44100 // g, sr // g).astype(np.float32)
+    act = RNNBeatProcessor()(Signal(mono, sample_rate=44100))
+    return list(DBNBeatTrackingProcessor(fps=100)(act))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("music_dir")
+    ap.add_argument("out_dir")
+    ap.add_argument("--tracker", choices=["essentia", "madmom"], required=True)
+    args = ap.parse_args()
+    track = essentia_beats if args.tracker == "essentia" else madmom_beats
+    out = pathlib.Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for p in sorted(pathlib.Path(args.music_dir).rglob("*")):
+        if p.suffix.lower() not in AUDIO:
+            continue
+        beats = track(p)
+        (out / f"{p.name}.txt").write_text("".join(f"{b:.3f}\n" for b in beats))
+        print(f"{p.name}: {len(beats)} beats", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
