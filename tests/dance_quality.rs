@@ -148,9 +148,8 @@ fn a_dance_on_the_beat_scores_high_and_half_a_beat_late_at_chance() {
     assert!(on.beats.bas_aist_excess > 0.3, "{:?}", on.beats);
     assert!(on.beats.phase_concentration > 0.5, "{:?}", on.beats);
     // Delay the whole dance by half the median beat period.
-    let mut p: Vec<f64> = m.beats_s.windows(2).map(|w| w[1] - w[0]).collect();
-    p.sort_by(f64::total_cmp);
-    let shift = (0.5 * p[p.len() / 2] / clip.frame_time).round() as usize;
+    let half = 0.5 * evaluation::beats::median_period(&m.beats_s);
+    let shift = (half / clip.frame_time).round() as usize;
     let cc = clip.channel_count();
     let mut late = clip.clone();
     let mut values = clip.values[..cc].repeat(shift);
@@ -205,9 +204,8 @@ fn evaluate_scores_a_real_dance_against_beats_from_a_file() {
         same.beats,
         own.beats
     );
-    let mut p: Vec<f64> = m.beats_s.windows(2).map(|w| w[1] - w[0]).collect();
-    p.sort_by(f64::total_cmp);
-    let late: Vec<f64> = m.beats_s.iter().map(|b| b + 0.5 * p[p.len() / 2]).collect();
+    let half = 0.5 * evaluation::beats::median_period(&m.beats_s);
+    let late: Vec<f64> = m.beats_s.iter().map(|b| b + half).collect();
     let off = evaluation_of(&args(Some(write_beats("late.txt", &late)))).unwrap();
     assert!(
         off.beats.bas_aist <= off.beats.bas_aist_chance + 0.02,

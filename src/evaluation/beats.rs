@@ -153,7 +153,8 @@ impl BeatScores {
     }
 }
 
-fn median_period(beats: &[f64]) -> f64 {
+/// Median interval between consecutive beats (0 with fewer than two).
+pub fn median_period(beats: &[f64]) -> f64 {
     let mut periods: Vec<f64> = beats.windows(2).map(|w| w[1] - w[0]).collect();
     if periods.is_empty() {
         return 0.0;

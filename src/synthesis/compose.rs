@@ -420,7 +420,10 @@ pub fn synthesize(
             (r, blends[r]),
             (r + 1, blends.get(r + 1).copied().unwrap_or(blends[0])),
         ] {
-            let Some(u) = b.progress(t).filter(|_| into > 0 && into < runs.len()) else {
+            if into == 0 || into >= runs.len() {
+                continue;
+            }
+            let Some(u) = b.progress(t) else {
                 continue;
             };
             let (before, after) = if into == r {
