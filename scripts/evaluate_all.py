@@ -4,7 +4,7 @@ evaluate every dance from its written BVH, and print the docs/evaluation.md tabl
 
 usage: scripts/evaluate_all.py MUSIC_DIR [--bin target/release/dancegraph]
                                [--database URL] [--style any] [--json OUT]
-                               [--beats-dir DIR]
+                               [--beats-dir DIR] [--from-json OUT]
 
 --beats-dir (repeatable): beat times from another tracker, DIR/<track file name>.txt (one
 time in seconds per line); each dance is also scored against them (`evaluate --beats`).
@@ -67,7 +67,14 @@ def main():
     ap.add_argument("--json", default=None, help="also write every evaluation here")
     ap.add_argument("--beats-dir", action="append", default=[],
                     help="another tracker's beats, <track>.txt (may be repeated)")
+    ap.add_argument("--from-json", default=None,
+                    help="print the tables of an earlier --json file instead of running")
     args = ap.parse_args()
+    if args.from_json:
+        rows = [(t["track"], t["matched"], t["random"])
+                for t in json.loads(pathlib.Path(args.from_json).read_text())]
+        tables(args, rows)
+        return
     tmp = pathlib.Path(tempfile.mkdtemp())
     # Every dance is written here (~300 MB for the bundled tracks): gone at exit.
     atexit.register(shutil.rmtree, tmp, True)
@@ -82,7 +89,10 @@ def main():
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps(
             [{"track": n, "matched": m, "random": rs} for n, m, rs in rows], indent=1))
+    tables(args, rows)
 
+
+def tables(args, rows):
     print("### Beat alignment (measured from the written BVH)\n")
     print("| track | BPM | BAS matched | chance | excess matched | excess random (mean of 3) | "
           "Bailando excess matched | phase conc. matched | phase conc. random |")
@@ -93,6 +103,10 @@ def main():
               f"{m['bas_bailando_excess']:+.3f} | {fmt(m['phase_concentration'], 2)} | "
               f"{fmt(mean([r['phase_concentration'] for r in rs]), 2)} |")
 
+    def report_ssm(e):
+        # Undefined (reported as 0) below 3 segments, as the BVH's is.
+        return e["report"]["ssm_correlation"] if len(e["report"]["segments"]) >= 3 else None
+
     print("\n### Expressing the music\n")
     print("| track | segments | energy r matched | energy r random | SSM r report | SSM r BVH | "
           "structure r matched | structure r random (3) | Mantel p | music SSMs agree | motion SSMs agree | styles |")
@@ -102,7 +116,7 @@ def main():
         rst = [(r.get("structure") or {}).get("r") for r in rs]
         styles = sorted({s.get("style") or "mixed" for s in m["report"]["segments"]})
         print(f"| {name} | {len(m['report']['segments'])} | {fmt(m['energy_correlation'])} | "
-              f"{fmt(mean([r['energy_correlation'] for r in rs]))} | {fmt(m['report']['ssm_correlation'])} | "
+              f"{fmt(mean([r['energy_correlation'] for r in rs]))} | {fmt(report_ssm(m))} | "
               f"{fmt(m['ssm_correlation'])} | {fmt(st.get('r'))} | "
               f"{' '.join(fmt(x, 2) for x in rst)} | {fmt(st.get('mantel_p'))} | "
               f"{fmt(st.get('music_agreement'), 2)} | {fmt(st.get('motion_agreement'), 2)} | "
@@ -134,7 +148,7 @@ def main():
     summary("Bailando BAS excess", lambda e: e["bas_bailando_excess"])
     summary("phase concentration", lambda e: e["phase_concentration"])
     summary("energy r", lambda e: e["energy_correlation"])
-    summary("SSM r, report", lambda e: e["report"]["ssm_correlation"])
+    summary("SSM r, report", report_ssm)
     summary("SSM r, from the BVH", lambda e: e["ssm_correlation"])
     summary("structure r, other descriptors", lambda e: (e.get("structure") or {}).get("r"))
     summary("seam jump ratio", lambda e: e["seam_jump_ratio"])
@@ -150,6 +164,11 @@ def main():
     print(f"\nEnergy r positive on {pos}/{len(full)} tracks with >= 6 segments; structure r above all "
           f"three random walks on {above}/{len(rows)}; Mantel p < 0.05 on {sig}/{len(eight)} tracks with "
           f">= 8 segments; styles used: {', '.join(styles)}.")
+    both = [m for _, m, _ in rows if m["ssm_correlation"] is not None and report_ssm(m) is not None]
+    if both:
+        bvh, rep = mean([m["ssm_correlation"] for m in both]), mean([report_ssm(m) for m in both])
+        print(f"SSM r of the matched dances from the BVH against the report's, on the {len(both)} "
+              f"tracks with both: {bvh:.3f} / {rep:.3f} = {bvh / rep:.2f}.")
     for label in args.beats_dir:
         label = pathlib.Path(label).name
         other = [(n, m, rs) for n, m, rs in rows if label in m.get("other_beats", {})]

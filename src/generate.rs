@@ -235,6 +235,7 @@ pub fn plan(
         &crate::matching::SongFilter {
             style: opts.style.as_deref(),
             segment_s: segment_length_s(&segs),
+            last_beats: last_segment_beats(music, segment_length_s(&segs)),
             on_beat: &on_beat,
         },
         &crate::matching::MatchOptions {
@@ -259,6 +260,17 @@ pub fn plan(
         })
         .collect();
     Ok((matched, segments))
+}
+
+/// How many beats (of 16) the song's last segment lasts before the song ends, at the
+/// typical beat period `segment_s / 16`.
+pub fn last_segment_beats(music: &MusicAnalysis, segment_s: f64) -> f64 {
+    match music.segments.last() {
+        Some(last) if segment_s > 0.0 => {
+            ((last.end_s - last.start_s) / (segment_s / 16.0)).clamp(1.0, 16.0)
+        }
+        _ => 16.0,
+    }
 }
 
 /// Typical length of the song's 16-beat segments (the median over full ones).

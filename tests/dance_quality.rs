@@ -333,6 +333,7 @@ fn a_slow_song_is_danced_on_the_beat_with_windows_whose_accents_are_on_their_bea
         &dancegraph::matching::SongFilter {
             style: None,
             segment_s: generate::segment_length_s(&segs),
+            last_beats: generate::last_segment_beats(&m, generate::segment_length_s(&segs)),
             on_beat: &shares,
         },
         1 << 26,

@@ -77,6 +77,38 @@ async fn ingest_builds_a_strongly_connected_graph_of_close_poses() {
             .all(|&b| b),
         "the loaded graph is one SCC"
     );
+    // What a short last segment shows of a window is measured on the window's first
+    // units: the same features a window of just those units has.
+    let by_units: std::collections::HashMap<&[usize], &dancegraph::graph::Node> = lib
+        .graph
+        .nodes
+        .iter()
+        .map(|n| (n.units.as_slice(), n))
+        .collect();
+    let mut compared = 0;
+    for node in &lib.graph.nodes {
+        assert_eq!(node.prefix_features.len(), node.units.len() - 1);
+        for (k, prefix) in node.prefix_features.iter().enumerate() {
+            assert_eq!(
+                prefix.len(),
+                37,
+                "window {} prefix {}",
+                node.window_id,
+                k + 1
+            );
+            if let Some(shorter) = by_units.get(&node.units[..k + 1]) {
+                for (a, b) in prefix.iter().zip(&shorter.features) {
+                    assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+                }
+                compared += 1;
+            }
+        }
+        assert_ne!(node.prefix_features.first(), Some(&node.features));
+    }
+    assert!(
+        compared >= 10,
+        "only {compared} prefixes have a window of their own"
+    );
     for node in &lib.graph.nodes {
         assert_eq!(node.features.len(), 37);
         assert!([2, 4, 8].contains(&node.units.len()), "{:?}", node.units);
@@ -128,6 +160,54 @@ async fn ingest_builds_a_strongly_connected_graph_of_close_poses() {
         }
     }
     assert!(transitions > 0, "clips of one style must meet somewhere");
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_library_stored_without_window_prefixes_is_upgraded_when_opened() {
+    let (_dir, pool) = temp_db().await;
+    let sources = collect_sources(&bundled(&["60_05", "61_05"])).unwrap();
+    store::ingest(&pool, "default", sources, &GraphParams::default())
+        .await
+        .unwrap();
+    let fresh = store::load_library(&pool, "default").await.unwrap();
+    // As a database from before the prefixes holds it.
+    sqlx::query("UPDATE windows SET prefix_features = x''")
+        .execute(&pool)
+        .await
+        .unwrap();
+    sqlx::query("UPDATE libraries SET graph_format = 2")
+        .execute(&pool)
+        .await
+        .unwrap();
+    let err = store::load_library(&pool, "default").await.unwrap_err();
+    assert!(err.to_string().contains("older graph layout"), "{err}");
+    assert_eq!(store::upgrade_graphs(&pool).await.unwrap(), ["default"]);
+    let upgraded = store::load_library(&pool, "default").await.unwrap();
+    // The stored frames are analysed as they are (repaired and foot-locked once, at
+    // ingest), so the upgraded graph is the one a fresh ingest builds.
+    // (The frames are stored as f32, so sub-frame beat times move by up to 1e-3 frames.)
+    let close_by = |a: &[f64], b: &[f64], tol: f64| {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| (x - y).abs() <= tol * y.abs().max(1.0))
+    };
+    for (a, b) in upgraded.clips.iter().zip(&fresh.clips) {
+        assert!(close_by(&a.beat_frames, &b.beat_frames, 1e-5), "{}", a.name);
+        assert_eq!(a.accents.len(), b.accents.len(), "{}", a.name);
+    }
+    assert_eq!(upgraded.graph.nodes.len(), fresh.graph.nodes.len());
+    // Speeds and accelerations magnify the f32 rounding: 1e-5 measured at most.
+    let close = |a: &[f64], b: &[f64]| close_by(a, b, 1e-4);
+    for (a, b) in upgraded.graph.nodes.iter().zip(&fresh.graph.nodes) {
+        assert_eq!(a.units, b.units);
+        assert!(close(&a.features, &b.features));
+        assert_eq!(a.prefix_features.len(), b.prefix_features.len());
+        for (p, q) in a.prefix_features.iter().zip(&b.prefix_features) {
+            assert!(!p.is_empty() && close(p, q), "window {}", a.window_id);
+        }
+    }
+    assert!(store::upgrade_graphs(&pool).await.unwrap().is_empty());
 }
 
 #[tokio::test(flavor = "multi_thread")]

@@ -53,6 +53,7 @@ fn graph(rng: &mut ChaCha8Rng, n: usize, degree: usize) -> MotionGraph {
                 style: None,
                 duration_s: 8.0,
                 features: f.iter().map(|v| 3.0 * v + 10.0).collect(),
+                prefix_features: Vec::new(),
             })
             .collect(),
         edges: adj
@@ -189,6 +190,62 @@ fn beam_finds_a_planted_exact_match_in_a_larger_graph() {
         assert!(valid(&space, &c.path));
         assert!(c.ssm_difference <= found[0].ssm_difference * 1.1 + 1e-9);
     }
+}
+
+#[test]
+fn the_last_segment_is_matched_as_it_shows_each_node() {
+    // A song whose last segment is short shows only the start of its window: the search
+    // compares that segment with the nodes' last-segment rows, not their whole rows.
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let n = 120;
+    let whole = rows(&mut rng, n, 37);
+    let adj = adjacency(&mut rng, n, 6);
+    let plain = MotionSpace::from_parts(whole.clone(), adj.clone(), 64 << 20).unwrap();
+    let shown = MotionSpace::from_parts(whole, adj, 64 << 20)
+        .unwrap()
+        .with_last(rows(&mut rng, n, 37))
+        .unwrap();
+    assert!(shown.has_last() && !plain.has_last());
+    let mut path = vec![rng.gen_range(0..n)];
+    while path.len() < 6 {
+        let s = plain.successors(*path.last().unwrap());
+        path.push(s[rng.gen_range(0..s.len())] as usize);
+    }
+    // The music is the planted path as shown: its last row differs from the whole one.
+    let music_ssm = shown.path_ssm(&path);
+    let s = path.len();
+    let whole_ssm = plain.path_ssm(&path);
+    for i in 0..s - 1 {
+        for j in 0..s - 1 {
+            assert_eq!(music_ssm[i * s + j], whole_ssm[i * s + j]);
+        }
+    }
+    assert!(dancegraph::matching::ssm_difference(&music_ssm, &whole_ssm) > 0.5);
+    let found = beam_search(&shown, &music_ssm, s, &BeamOptions::default());
+    assert_eq!(found[0].path, path);
+    assert!(
+        found[0].ssm_difference < 1e-6,
+        "{}",
+        found[0].ssm_difference
+    );
+    let exact = exhaustive_search(&shown, &music_ssm, s).unwrap();
+    assert_eq!(exact.path, path);
+    // Searched on the whole rows, the planted path is no longer an exact match.
+    let whole = beam_search(&plain, &music_ssm, s, &BeamOptions::default());
+    assert!(
+        whole[0].ssm_difference > 1e-3,
+        "{}",
+        whole[0].ssm_difference
+    );
+    // Bad last rows are refused.
+    let bad = MotionSpace::from_parts(
+        rows(&mut rng, 4, 3),
+        vec![vec![1], vec![2], vec![3], vec![0]],
+        0,
+    )
+    .unwrap();
+    assert!(bad.clone().with_last(rows(&mut rng, 3, 3)).is_err());
+    assert!(bad.with_last(vec![vec![f64::NAN, 0.0, 0.0]; 4]).is_err());
 }
 
 #[test]

@@ -28,6 +28,8 @@ pub struct WindowBuilt {
     pub style: Option<String>,
     pub duration_s: f64,
     pub features: Vec<f64>,
+    /// Features of the first k units, k = 1 .. units − 1 ([`Node::prefix_features`]).
+    pub prefix_features: Vec<Vec<f64>>,
     /// In the largest strongly connected component of the window graph.
     pub in_graph: bool,
 }
@@ -83,16 +85,19 @@ fn point_at(points: &[Vec<DVec3>], f: f64, out: &mut Vec<DVec3>) {
 }
 
 /// A window's points at [`FEATURE_RATE_HZ`], each unit placed on the floor by the edges
-/// before it, as a dance at the clips' own tempo would show them.
+/// before it, as a dance at the clips' own tempo would show them; its duration; and, for
+/// each unit but the last, how many samples its end keeps (those up to and including its
+/// last beat: the same samples a window ending with that unit has).
 fn window_points(
     path: &[usize],
     via: &[FloorAlignment],
     units: &[Unit],
     clips: &[StoredClip],
     points: &[Vec<Vec<DVec3>>],
-) -> (Vec<Vec<DVec3>>, f64) {
+) -> (Vec<Vec<DVec3>>, f64, Vec<usize>) {
     let dt = 1.0 / FEATURE_RATE_HZ;
     let mut out = Vec::new();
+    let mut ends = Vec::with_capacity(path.len().saturating_sub(1));
     let mut place = FloorAlignment::IDENTITY;
     let mut duration = 0.0;
     let mut buf = Vec::new();
@@ -106,6 +111,10 @@ fn window_points(
         let len = (b - a) / fps;
         // Sample times relative to the window start, so consecutive units tile it.
         let mut t = (duration / dt).ceil() * dt;
+        if k > 0 {
+            // A sample on the boundary itself is the end of the units before it too.
+            ends.push(out.len() + usize::from(t <= duration + 1e-9));
+        }
         let last = k + 1 == path.len();
         while t < duration + len || (last && t <= duration + len + 1e-9) {
             point_at(&points[unit.clip], a + (t - duration) * fps, &mut buf);
@@ -118,7 +127,7 @@ fn window_points(
         }
         duration += len;
     }
-    (out, duration)
+    (out, duration, ends)
 }
 
 /// Build the unit graph, the windows and their features. `units[i].clip` indexes `clips`;
@@ -206,8 +215,17 @@ pub fn assemble(
         .map(|path| {
             let via: Vec<FloorAlignment> =
                 path.windows(2).map(|w| alignment[&(w[0], w[1])]).collect();
-            let (pts, duration_s) = window_points(path, &via, units, clips, &points);
+            let (pts, duration_s, ends) = window_points(path, &via, units, clips, &points);
             let features = features_with_map(&pts, &body, FEATURE_RATE_HZ)?;
+            // A prefix too short for the features is left empty (the whole window's stand
+            // in for it).
+            let prefix_features = ends
+                .iter()
+                .map(|&end| {
+                    features_with_map(&pts[..end.min(pts.len())], &body, FEATURE_RATE_HZ)
+                        .unwrap_or_default()
+                })
+                .collect();
             let first = style[path[0]];
             Ok(WindowBuilt {
                 units: path.clone(),
@@ -222,6 +240,7 @@ pub fn assemble(
                     .flatten(),
                 duration_s,
                 features,
+                prefix_features,
                 in_graph: false,
             })
         })
@@ -238,6 +257,7 @@ pub fn assemble(
             style: None,
             duration_s: w.duration_s,
             features: Vec::new(),
+            prefix_features: Vec::new(),
         })
         .collect();
     let node_edges = MotionGraph::derive_edges(units.len(), &unit_edge_lists, &nodes);

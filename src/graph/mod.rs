@@ -90,6 +90,26 @@ pub struct Node {
     pub duration_s: f64,
     /// The 37 motion features at its own tempo.
     pub features: Vec<f64>,
+    /// The 37 features of its first k units, for k = 1 .. units − 1 (index k − 1): what
+    /// a song's shorter last segment shows of it, since the dance stops with the song.
+    /// Empty where that prefix was too short to measure.
+    #[serde(default)]
+    pub prefix_features: Vec<Vec<f64>>,
+}
+
+impl Node {
+    /// The features of what a segment shows when only `units_shown` of the window's
+    /// units play: the whole window's when it shows them all.
+    pub fn features_showing(&self, units_shown: usize) -> &[f64] {
+        match units_shown.checked_sub(1) {
+            Some(k) if units_shown < self.units.len() => self
+                .prefix_features
+                .get(k)
+                .filter(|f| f.len() == self.features.len())
+                .map_or(&self.features[..], |f| &f[..]),
+            _ => &self.features,
+        }
+    }
 }
 
 /// The graph as loaded for matching and synthesis. Nodes are the windows of the largest
@@ -148,5 +168,30 @@ impl MotionGraph {
                 out
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Node;
+
+    #[test]
+    fn a_node_shows_its_prefix_features_and_its_own_where_a_prefix_is_missing() {
+        let node = Node {
+            window_id: 1,
+            units: vec![0, 1, 2, 3],
+            beats: 16,
+            style: None,
+            duration_s: 8.0,
+            features: vec![4.0; 2],
+            prefix_features: vec![vec![1.0; 2], Vec::new(), vec![3.0; 2]],
+        };
+        assert_eq!(node.features_showing(1), [1.0, 1.0]);
+        // Too short to measure when ingested: the whole window's features stand in.
+        assert_eq!(node.features_showing(2), [4.0, 4.0]);
+        assert_eq!(node.features_showing(3), [3.0, 3.0]);
+        assert_eq!(node.features_showing(4), [4.0, 4.0]);
+        assert_eq!(node.features_showing(9), [4.0, 4.0]);
+        assert_eq!(node.features_showing(0), [4.0, 4.0]);
     }
 }

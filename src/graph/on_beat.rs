@@ -105,6 +105,7 @@ mod tests {
             style: None,
             duration_s: 1.0,
             features: vec![],
+            prefix_features: vec![],
         };
         MotionGraph {
             unit_fps: vec![30.0; units.len()],

@@ -73,7 +73,8 @@ fn order(a: &State, b: &State) -> std::cmp::Ordering {
         .then(a.parent.cmp(&b.parent))
 }
 
-/// Incremental cost of appending `next` to `prefix` (t = prefix.len() nodes).
+/// Incremental cost of appending `next` to `prefix` (t = prefix.len() nodes); on the
+/// last segment, `next` as that segment shows it (`MotionSpace::with_last`).
 #[inline]
 pub(crate) fn step_cost(
     space: &MotionSpace,
@@ -84,9 +85,15 @@ pub(crate) fn step_cost(
 ) -> f64 {
     let t = prefix.len();
     let row = &music_ssm[t * segments..t * segments + t];
+    let last = t + 1 == segments;
     let mut s = 0.0;
     for (m, &p) in row.iter().zip(prefix) {
-        let d = m - space.distance(next, p);
+        let motion = if last {
+            space.distance_from_last(next, p)
+        } else {
+            space.distance(next, p)
+        };
+        let d = m - motion;
         s += d * d;
     }
     2.0 * s

@@ -266,7 +266,7 @@ impl StepCost for Deviation<'_> {
         if self.weight == 0.0 {
             return beat;
         }
-        let y = self.space.features(node);
+        let y = self.space.features_at(node, t + 1 == self.music.len());
         let x = &self.music[t];
         let mut d = 0.0;
         for p in &self.model.pairs {
@@ -336,8 +336,14 @@ pub fn search(
     }
     let segments = music.len();
     let music_ssm = ssm(music);
-    let motion_rows =
-        |path: &[usize]| -> Vec<&[f64]> { path.iter().map(|&i| space.features(i)).collect() };
+    // A whole path's rows: its last node as the song's last segment shows it.
+    let motion_rows = |path: &[usize]| -> Vec<&[f64]> {
+        let s = path.len();
+        path.iter()
+            .enumerate()
+            .map(|(k, &i)| space.features_at(i, k + 1 == s))
+            .collect()
+    };
     let finish = |path: Vec<usize>, candidates: usize, rank: usize, diversity: f64| {
         let motion_ssm = space.path_ssm(&path);
         MatchResult {

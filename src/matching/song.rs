@@ -31,6 +31,10 @@ pub struct SongFilter<'a> {
     pub style: Option<&'a str>,
     /// Typical length of the song's music segments, seconds.
     pub segment_s: f64,
+    /// How much of its 16 beats the song's last segment lasts before the song ends,
+    /// in beats (16: all of them). The dance stops with the song, so a shorter last
+    /// segment shows only the first units of its window (docs/matching.md).
+    pub last_beats: f64,
     /// Share of each graph node's accents that can land on a beat
     /// (`graph::on_beat::on_beat_shares`); empty: not known, no beat term in the search.
     pub on_beat: &'a [f64],
@@ -214,7 +218,11 @@ pub fn song_graph(
     let stats = FeatureStats::from_rows(&rendered)
         .map_err(|e| MatchError::InvalidGraph(format!("node features: {e}")))?;
     let normalised: Vec<Vec<f64>> = rendered.iter().map(|r| stats.normalise(r)).collect();
-    let space = MotionSpace::from_parts(normalised, adjacency, cache_bytes)?;
+    let mut space = MotionSpace::from_parts(normalised, adjacency, cache_bytes)?;
+    if let Some(last) = last_segment_rows(graph, &nodes, &speeds, filter.last_beats)? {
+        // On the same scale as the rest, so the last row compares with the others.
+        space = space.with_last(last.iter().map(|r| stats.normalise(r)).collect())?;
+    }
     Ok(SongGraph {
         nodes,
         speeds,
@@ -223,6 +231,48 @@ pub fn song_graph(
         band,
         off_beat,
     })
+}
+
+/// Units of a window of `units` that a last segment of `last_beats` (of 16) shows: each
+/// unit takes an equal share of the segment's beats; at least one.
+pub fn units_shown(units: usize, last_beats: f64) -> usize {
+    let share = (last_beats / 16.0).clamp(0.0, 1.0);
+    ((share * units as f64).round() as usize).clamp(1, units.max(1))
+}
+
+/// Raw features, as rendered, of each local node on a last segment of `last_beats`;
+/// None when that segment shows every node whole.
+fn last_segment_rows(
+    graph: &MotionGraph,
+    nodes: &[usize],
+    speeds: &[f64],
+    last_beats: f64,
+) -> Result<Option<Vec<Vec<f64>>>, MatchError> {
+    if !last_beats.is_finite() || last_beats <= 0.0 {
+        return Err(MatchError::InvalidOption(format!(
+            "last segment of {last_beats} beats"
+        )));
+    }
+    let partial = |g: usize| {
+        let n = &graph.nodes[g];
+        units_shown(n.units.len(), last_beats) < n.units.len()
+    };
+    if !nodes.iter().any(|&g| partial(g)) {
+        return Ok(None);
+    }
+    nodes
+        .iter()
+        .zip(speeds)
+        .map(|(&g, &s)| {
+            let n = &graph.nodes[g];
+            let f: [f64; FEATURE_COUNT] = n
+                .features_showing(units_shown(n.units.len(), last_beats))
+                .try_into()
+                .map_err(|_| MatchError::InvalidGraph(format!("node {g} has not 37 features")))?;
+            Ok(rendered_at(&f, s).to_vec())
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Some)
 }
 
 /// A song as matching needs it: raw features per music segment.
@@ -295,4 +345,22 @@ pub fn match_song(
         band: song.band,
         offered: song.nodes.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::units_shown;
+
+    #[test]
+    fn a_short_last_segment_shows_the_first_units_of_its_window() {
+        // A 4-unit window (16 motion beats) on 16 music beats: one unit per 4 beats.
+        assert_eq!(units_shown(4, 16.0), 4);
+        assert_eq!(units_shown(4, 8.0), 2);
+        assert_eq!(units_shown(4, 9.9), 2);
+        assert_eq!(units_shown(4, 10.1), 3);
+        // Always at least one, never more than there are.
+        assert_eq!(units_shown(4, 0.5), 1);
+        assert_eq!(units_shown(2, 20.0), 2);
+        assert_eq!(units_shown(8, 4.0), 2);
+    }
 }

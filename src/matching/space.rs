@@ -23,6 +23,9 @@ pub struct MotionSpace {
     /// n × n scaled distances, rounded to f32; None when too large.
     cache: Option<Vec<f32>>,
     stats: Option<FeatureStats>,
+    /// n × dims normalised features of each node as a song's last segment shows it, when
+    /// that segment is shorter than the others (`with_last`); None: as everywhere else.
+    last: Option<Vec<f64>>,
 }
 
 /// A graph matching can walk: some nodes, and one edge list per node.
@@ -118,6 +121,7 @@ impl MotionSpace {
             adjacency: adj,
             cache: None,
             stats: None,
+            last: None,
         };
         let bytes = n.checked_mul(n).and_then(|m| m.checked_mul(4));
         if bytes.is_some_and(|b| b <= cache_bytes) {
@@ -136,6 +140,35 @@ impl MotionSpace {
             space.cache = Some(cache);
         }
         Ok(space)
+    }
+
+    /// The same space for one song whose last segment shows each node as `rows` (its
+    /// normalised features there; the song ends before the node does).
+    pub fn with_last(mut self, rows: Vec<Vec<f64>>) -> Result<Self, MatchError> {
+        if rows.len() != self.n {
+            return Err(MatchError::InvalidGraph(format!(
+                "{} nodes but {} last-segment rows",
+                self.n,
+                rows.len()
+            )));
+        }
+        let mut flat = Vec::with_capacity(self.n * self.dims);
+        for (i, row) in rows.iter().enumerate() {
+            if row.len() != self.dims || row.iter().any(|v| !v.is_finite()) {
+                return Err(MatchError::InvalidGraph(format!(
+                    "last-segment row {i} is not {} finite features",
+                    self.dims
+                )));
+            }
+            flat.extend_from_slice(row);
+        }
+        self.last = Some(flat);
+        Ok(self)
+    }
+
+    /// Whether the last segment shows the nodes otherwise than the others do.
+    pub fn has_last(&self) -> bool {
+        self.last.is_some()
     }
 
     pub fn len(&self) -> usize {
@@ -165,6 +198,15 @@ impl MotionSpace {
         &self.features[i * self.dims..(i + 1) * self.dims]
     }
 
+    /// Normalised features of node `i` at a segment, `last` when it is the song's last.
+    #[inline]
+    pub fn features_at(&self, i: usize, last: bool) -> &[f64] {
+        match (&self.last, last) {
+            (Some(l), true) => &l[i * self.dims..(i + 1) * self.dims],
+            _ => self.features(i),
+        }
+    }
+
     /// Distinct successors of node `i`.
     #[inline]
     pub fn successors(&self, i: usize) -> &[u32] {
@@ -191,13 +233,28 @@ impl MotionSpace {
         }
     }
 
-    /// The motion SSM of a path, with the same rounding as the search.
+    /// Distance between node `i` on the song's last segment and node `j` on an earlier
+    /// one, with the same rounding as [`Self::distance`].
+    #[inline]
+    pub fn distance_from_last(&self, i: usize, j: usize) -> f64 {
+        if self.last.is_none() {
+            return self.distance(i, j);
+        }
+        ssm::distance(self.features_at(i, true), self.features(j)) as f32 as f64
+    }
+
+    /// The motion SSM of a whole song's path (its last node as the last segment shows
+    /// it), with the same rounding as the search.
     pub fn path_ssm(&self, path: &[usize]) -> Vec<f64> {
         let s = path.len();
         let mut m = vec![0.0; s * s];
         for i in 0..s {
             for j in 0..i {
-                let d = self.distance(path[i], path[j]);
+                let d = if i + 1 == s {
+                    self.distance_from_last(path[i], path[j])
+                } else {
+                    self.distance(path[i], path[j])
+                };
                 m[i * s + j] = d;
                 m[j * s + i] = d;
             }

@@ -11,8 +11,9 @@ use super::{Library, StoreError, StoredClip};
 use crate::graph::{self, GraphParams, MotionGraph, Node, Unit};
 use crate::motion::Skeleton;
 
-/// Layout of the stored graph: 1 = 16-beat segments as nodes, 2 = units and windows.
-pub const GRAPH_FORMAT: i64 = 2;
+/// Layout of the stored graph: 1 = 16-beat segments as nodes, 2 = units and windows,
+/// 3 = windows with the features of their prefixes.
+pub const GRAPH_FORMAT: i64 = 3;
 
 /// Run CPU-heavy work from async code without stalling a multi-threaded runtime.
 pub(crate) fn blocking<T>(f: impl FnOnce() -> T) -> T {
@@ -180,9 +181,10 @@ pub async fn rebuild_graph(
     }
     for chunk in built.windows.chunks(100) {
         let mut sql = String::from(
-            "INSERT INTO windows (library_id, units_json, beats, style, duration_s, features, in_graph) VALUES ",
+            "INSERT INTO windows (library_id, units_json, beats, style, duration_s, features, \
+             prefix_features, in_graph) VALUES ",
         );
-        sql.push_str(&vec!["(?, ?, ?, ?, ?, ?, ?)"; chunk.len()].join(", "));
+        sql.push_str(&vec!["(?, ?, ?, ?, ?, ?, ?, ?)"; chunk.len()].join(", "));
         let mut q = sqlx::query(&sql);
         for w in chunk {
             let ids: Vec<i64> = w.units.iter().map(|&u| units[u].segment_id).collect();
@@ -193,6 +195,7 @@ pub async fn rebuild_graph(
                 .bind(&w.style)
                 .bind(w.duration_s)
                 .bind(f64s_to_blob(&w.features))
+                .bind(prefix_blob(&w.prefix_features, w.features.len()))
                 .bind(w.in_graph as i64);
         }
         q.execute(&mut **tx).await?;
@@ -302,6 +305,41 @@ async fn unit_edges_of(
     Ok(edges)
 }
 
+/// A window's prefix features in one blob: each prefix's `dims` values in turn, NaN for
+/// a prefix too short to measure (empty in memory).
+fn prefix_blob(prefixes: &[Vec<f64>], dims: usize) -> Vec<u8> {
+    let flat: Vec<f64> = prefixes
+        .iter()
+        .flat_map(|p| {
+            if p.len() == dims {
+                p.clone()
+            } else {
+                vec![f64::NAN; dims]
+            }
+        })
+        .collect();
+    f64s_to_blob(&flat)
+}
+
+/// The prefixes of a window of `units` units back from [`prefix_blob`]'s values; None
+/// when their count does not fit.
+fn prefixes_of(flat: &[f64], dims: usize, units: usize) -> Option<Vec<Vec<f64>>> {
+    if dims == 0 || flat.len() != dims * units.saturating_sub(1) {
+        return None;
+    }
+    Some(
+        flat.chunks(dims)
+            .map(|c| {
+                if c.iter().all(|v| v.is_finite()) {
+                    c.to_vec()
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect(),
+    )
+}
+
 /// The windows in the graph, in id order.
 async fn windows_of(
     conn: &mut sqlx::SqliteConnection,
@@ -309,7 +347,7 @@ async fn windows_of(
     unit_of: &HashMap<i64, usize>,
 ) -> Result<Vec<Node>, StoreError> {
     let rows = sqlx::query(
-        "SELECT id, units_json, beats, style, duration_s, features FROM windows \
+        "SELECT id, units_json, beats, style, duration_s, features, prefix_features FROM windows \
          WHERE library_id = ? AND in_graph = 1 ORDER BY id",
     )
     .bind(library_id)
@@ -326,14 +364,19 @@ async fn windows_of(
                 .collect::<Option<Vec<usize>>>()
                 .filter(|u| !u.is_empty())
                 .ok_or_else(|| corrupt(format!("window {id} names a missing unit")))?;
+            let features = blob_to_f64s(r.get::<&[u8], _>(5))
+                .ok_or_else(|| corrupt(format!("features of window {id}")))?;
+            let prefix_features = blob_to_f64s(r.get::<&[u8], _>(6))
+                .and_then(|flat| prefixes_of(&flat, features.len(), units.len()))
+                .ok_or_else(|| corrupt(format!("prefix features of window {id}")))?;
             Ok(Node {
                 window_id: id,
                 units,
                 beats: r.get::<i64, _>(2) as usize,
                 style: r.get(3),
                 duration_s: r.get(4),
-                features: blob_to_f64s(r.get::<&[u8], _>(5))
-                    .ok_or_else(|| corrupt(format!("features of window {id}")))?,
+                features,
+                prefix_features,
             })
         })
         .collect()
@@ -504,4 +547,20 @@ pub fn nodes_per_style(graph: &MotionGraph) -> BTreeMap<String, usize> {
             .or_insert(0) += 1;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{prefix_blob, prefixes_of};
+    use crate::store::blob::blob_to_f64s;
+
+    #[test]
+    fn prefix_features_survive_the_database_and_a_bad_count_is_refused() {
+        let prefixes = vec![vec![1.0, 2.0], Vec::new(), vec![5.0, 6.0]];
+        let flat = blob_to_f64s(&prefix_blob(&prefixes, 2)).unwrap();
+        assert_eq!(prefixes_of(&flat, 2, 4), Some(prefixes));
+        assert_eq!(prefixes_of(&flat, 2, 3), None);
+        assert_eq!(prefixes_of(&[], 2, 1), Some(Vec::new()));
+        assert_eq!(prefixes_of(&[], 0, 1), None);
+    }
 }

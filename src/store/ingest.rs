@@ -418,7 +418,6 @@ pub(crate) fn analyse_clip(
         ..motion::AnalysisOptions::default()
     };
     match motion::repair_and_analyze(clip, &opts, known) {
-        Ok(done) => Ok(done),
         Err(MotionError::TooShort { what }) => {
             tracing::warn!("no units: {what}");
             Ok((
@@ -426,7 +425,32 @@ pub(crate) fn analyse_clip(
                 Vec::new(),
             ))
         }
-        Err(e) => Err(e),
+        done => done,
+    }
+}
+
+/// Analyse a stored clip's frames as they are. They were repaired and their feet locked
+/// when the clip was ingested; doing either again would change them (foot locking moves
+/// a foot that is already planted by a little more), and an upgraded library would then
+/// differ from a freshly ingested one.
+fn analyse_stored(
+    clip: &Clip,
+    trim_start: usize,
+    unit_m: f64,
+    height_m: f64,
+) -> Result<motion::MotionAnalysis, MotionError> {
+    let opts = motion::AnalysisOptions {
+        trim_start,
+        ..motion::AnalysisOptions::default()
+    };
+    match motion::analyze(clip, &opts) {
+        Err(MotionError::TooShort { what }) => {
+            tracing::warn!("no units: {what}");
+            Ok(motion::MotionAnalysis::without_units(
+                clip, unit_m, height_m,
+            ))
+        }
+        done => done,
     }
 }
 
@@ -445,32 +469,30 @@ pub async fn reanalyse_library(
             .fetch_one(&mut *tx)
             .await?;
     let clips = super::graph::clips_of(&mut tx, library_id).await?;
-    let meta: Vec<(i64, String)> =
-        sqlx::query("SELECT trim_start, avoid_json FROM clips WHERE library_id = ? ORDER BY id")
+    let meta: Vec<i64> =
+        sqlx::query("SELECT trim_start FROM clips WHERE library_id = ? ORDER BY id")
             .bind(library_id)
             .fetch_all(&mut *tx)
             .await?
             .into_iter()
-            .map(|r| (r.get(0), r.get(1)))
+            .map(|r| r.get(0))
             .collect();
     let redone = super::graph::blocking(|| {
         clips
             .par_iter()
             .zip(&meta)
-            .map(|(c, (trim, avoid))| {
-                let known: Vec<[usize; 2]> = serde_json::from_str(avoid).unwrap_or_default();
-                let known: Vec<(usize, usize)> = known.iter().map(|r| (r[0], r[1])).collect();
-                let mut clip = Clip {
+            .map(|(c, trim)| {
+                let clip = Clip {
                     skeleton: skeleton.clone(),
                     frame_time: 1.0 / c.fps,
                     values: c.values.clone(),
                 };
-                analyse_clip(&mut clip, *trim as usize, &known, unit_m, height_m)
-                    .map(|(a, r)| (clip, a, r))
-                    .map_err(|source| IngestError::Motion {
+                analyse_stored(&clip, *trim as usize, unit_m, height_m).map_err(|source| {
+                    IngestError::Motion {
                         name: c.name.clone(),
                         source,
-                    })
+                    }
+                })
             })
             .collect::<Result<Vec<_>, _>>()
     })?;
@@ -478,16 +500,14 @@ pub async fn reanalyse_library(
         .bind(library_id)
         .execute(&mut *tx)
         .await?;
-    for (c, (clip, a, repairs)) in clips.iter().zip(&redone) {
+    for (c, a) in clips.iter().zip(&redone) {
+        // The frames and the repairs found at ingest stay as they are.
         sqlx::query(
-            "UPDATE clips SET frames = ?, beats_json = ?, tempo_bpm = ?, accents_json = ?, \
-             repairs_json = ? WHERE id = ?",
+            "UPDATE clips SET beats_json = ?, tempo_bpm = ?, accents_json = ? WHERE id = ?",
         )
-        .bind(f64s_to_f32_blob(&clip.values))
         .bind(serde_json::to_string(&a.beat_frames).expect("beats serialise"))
         .bind(a.tempo_bpm)
         .bind(serde_json::to_string(&a.accents).expect("accents serialise"))
-        .bind(serde_json::to_string(repairs).expect("repairs serialise"))
         .bind(c.id)
         .execute(&mut *tx)
         .await?;
