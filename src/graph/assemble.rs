@@ -130,6 +130,46 @@ fn window_points(
     (out, duration, ends)
 }
 
+/// One window of the unit path `path` (joined by the alignments `via`): its beats, style,
+/// duration, features and the features of its prefixes.
+fn build_window(
+    path: &[usize],
+    via: &[FloorAlignment],
+    units: &[Unit],
+    clips: &[StoredClip],
+    points: &[Vec<Vec<DVec3>>],
+    body: &BodyMap,
+    style: &[Option<&str>],
+) -> Result<WindowBuilt, MotionError> {
+    let (pts, duration_s, ends) = window_points(path, via, units, clips, points);
+    let features = features_with_map(&pts, body, FEATURE_RATE_HZ)?;
+    // A prefix too short for the features is left empty (the whole window's stand in
+    // for it).
+    let prefix_features = ends
+        .iter()
+        .map(|&end| {
+            features_with_map(&pts[..end.min(pts.len())], body, FEATURE_RATE_HZ).unwrap_or_default()
+        })
+        .collect();
+    let first = style[path[0]];
+    Ok(WindowBuilt {
+        units: path.to_vec(),
+        beats: path
+            .iter()
+            .map(|&u| units[u].beat_frames.len().saturating_sub(1))
+            .sum(),
+        style: path
+            .iter()
+            .all(|&u| style[u] == first)
+            .then(|| first.map(str::to_string))
+            .flatten(),
+        duration_s,
+        features,
+        prefix_features,
+        in_graph: false,
+    })
+}
+
 /// Build the unit graph, the windows and their features. `units[i].clip` indexes `clips`;
 /// `styles[c]` is clip `c`'s style.
 pub fn assemble(
@@ -215,34 +255,7 @@ pub fn assemble(
         .map(|path| {
             let via: Vec<FloorAlignment> =
                 path.windows(2).map(|w| alignment[&(w[0], w[1])]).collect();
-            let (pts, duration_s, ends) = window_points(path, &via, units, clips, &points);
-            let features = features_with_map(&pts, &body, FEATURE_RATE_HZ)?;
-            // A prefix too short for the features is left empty (the whole window's stand
-            // in for it).
-            let prefix_features = ends
-                .iter()
-                .map(|&end| {
-                    features_with_map(&pts[..end.min(pts.len())], &body, FEATURE_RATE_HZ)
-                        .unwrap_or_default()
-                })
-                .collect();
-            let first = style[path[0]];
-            Ok(WindowBuilt {
-                units: path.clone(),
-                beats: path
-                    .iter()
-                    .map(|&u| units[u].beat_frames.len().saturating_sub(1))
-                    .sum(),
-                style: path
-                    .iter()
-                    .all(|&u| style[u] == first)
-                    .then(|| first.map(str::to_string))
-                    .flatten(),
-                duration_s,
-                features,
-                prefix_features,
-                in_graph: false,
-            })
+            build_window(path, &via, units, clips, &points, &body, &style)
         })
         .collect::<Result<_, MotionError>>()?;
 
