@@ -281,7 +281,14 @@ impl StepCost for Deviation<'_> {
                 }
             }
         }
-        self.weight * d + beat
+        // The last segment's deviation counts for its share of a segment, as its SSM
+        // terms do.
+        let share = if t + 1 == self.music.len() {
+            self.space.last_weight()
+        } else {
+            1.0
+        };
+        self.weight * d * share + beat
     }
 }
 
