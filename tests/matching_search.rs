@@ -203,7 +203,7 @@ fn the_last_segment_is_matched_as_it_shows_each_node() {
     let plain = MotionSpace::from_parts(whole.clone(), adj.clone(), 64 << 20).unwrap();
     let shown = MotionSpace::from_parts(whole, adj, 64 << 20)
         .unwrap()
-        .with_last(rows(&mut rng, n, 37), 1.0)
+        .with_last(rows(&mut rng, n, 37))
         .unwrap();
     assert!(shown.has_last() && !plain.has_last());
     let mut path = vec![rng.gen_range(0..n)];
@@ -244,50 +244,8 @@ fn the_last_segment_is_matched_as_it_shows_each_node() {
         0,
     )
     .unwrap();
-    assert!(bad.clone().with_last(rows(&mut rng, 3, 3), 1.0).is_err());
-    assert!(bad
-        .clone()
-        .with_last(vec![vec![f64::NAN, 0.0, 0.0]; 4], 1.0)
-        .is_err());
-    assert!(bad.with_last(rows(&mut rng, 4, 3), 1.5).is_err());
-}
-
-#[test]
-fn a_short_last_segment_counts_for_its_share_of_a_segment() {
-    // One successor per node (a cycle): each start has one path, so its cost can be
-    // compared across weights. The last row's terms scale with the weight; the others
-    // do not.
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let n = 12;
-    let feats = rows(&mut rng, n, 37);
-    let last = rows(&mut rng, n, 37);
-    let cycle: Vec<Vec<usize>> = (0..n).map(|i| vec![(i + 1) % n]).collect();
-    let music_ssm = ssm(&rows(&mut rng, 5, 30));
-    let cost = |w: f64| -> f64 {
-        let space = MotionSpace::from_parts(feats.clone(), cycle.clone(), 1 << 20)
-            .unwrap()
-            .with_last(last.clone(), w)
-            .unwrap();
-        assert_eq!(space.last_weight(), w);
-        let opts = BeamOptions {
-            threshold: 1e9,
-            max_candidates: n,
-            ..BeamOptions::default()
-        };
-        let found = beam_search(&space, &music_ssm, 5, &opts);
-        let c = found
-            .iter()
-            .find(|c| c.path[0] == 0)
-            .expect("the path from node 0");
-        assert_eq!(c.path, [0, 1, 2, 3, 4]);
-        c.ssm_difference.powi(2)
-    };
-    let (none, quarter, whole) = (cost(0.0), cost(0.25), cost(1.0));
-    assert!(whole > none + 1e-3, "the last row adds to the cost");
-    assert!(
-        (quarter - none - 0.25 * (whole - none)).abs() < 1e-9,
-        "{none} {quarter} {whole}"
-    );
+    assert!(bad.clone().with_last(rows(&mut rng, 3, 3)).is_err());
+    assert!(bad.with_last(vec![vec![f64::NAN, 0.0, 0.0]; 4]).is_err());
 }
 
 #[test]

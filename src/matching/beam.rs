@@ -74,8 +74,7 @@ fn order(a: &State, b: &State) -> std::cmp::Ordering {
 }
 
 /// Incremental cost of appending `next` to `prefix` (t = prefix.len() nodes); on the
-/// last segment, `next` as that segment shows it, weighted by that segment's share of a
-/// whole one (`MotionSpace::with_last`).
+/// last segment, `next` as that segment shows it (`MotionSpace::with_last`).
 #[inline]
 pub(crate) fn step_cost(
     space: &MotionSpace,
@@ -96,9 +95,6 @@ pub(crate) fn step_cost(
         };
         let d = m - motion;
         s += d * d;
-    }
-    if last {
-        s *= space.last_weight();
     }
     2.0 * s
 }

@@ -281,14 +281,7 @@ impl StepCost for Deviation<'_> {
                 }
             }
         }
-        // The last segment's deviation counts for its share of a segment, as its SSM
-        // terms do.
-        let share = if t + 1 == self.music.len() {
-            self.space.last_weight()
-        } else {
-            1.0
-        };
-        self.weight * d * share + beat
+        self.weight * d + beat
     }
 }
 

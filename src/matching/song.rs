@@ -221,10 +221,7 @@ pub fn song_graph(
     let mut space = MotionSpace::from_parts(normalised, adjacency, cache_bytes)?;
     if let Some(last) = last_segment_rows(graph, &nodes, &speeds, filter.last_beats)? {
         // On the same scale as the rest, so the last row compares with the others.
-        // It counts for what there is of it: a few beats of music and motion describe a
-        // segment less surely than sixteen do.
-        let share = (filter.last_beats / 16.0).clamp(0.0, 1.0);
-        space = space.with_last(last.iter().map(|r| stats.normalise(r)).collect(), share)?;
+        space = space.with_last(last.iter().map(|r| stats.normalise(r)).collect())?;
     }
     Ok(SongGraph {
         nodes,

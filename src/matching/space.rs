@@ -26,8 +26,6 @@ pub struct MotionSpace {
     /// n × dims normalised features of each node as a song's last segment shows it, when
     /// that segment is shorter than the others (`with_last`); None: as everywhere else.
     last: Option<Vec<f64>>,
-    /// Weight of the last segment's terms in the search (its share of a whole segment).
-    last_weight: f64,
 }
 
 /// A graph matching can walk: some nodes, and one edge list per node.
@@ -124,7 +122,6 @@ impl MotionSpace {
             cache: None,
             stats: None,
             last: None,
-            last_weight: 1.0,
         };
         let bytes = n.checked_mul(n).and_then(|m| m.checked_mul(4));
         if bytes.is_some_and(|b| b <= cache_bytes) {
@@ -146,14 +143,8 @@ impl MotionSpace {
     }
 
     /// The same space for one song whose last segment shows each node as `rows` (its
-    /// normalised features there; the song ends before the node does) and counts in the
-    /// search with `weight`, its share of a whole segment (docs/matching.md).
-    pub fn with_last(mut self, rows: Vec<Vec<f64>>, weight: f64) -> Result<Self, MatchError> {
-        if !(0.0..=1.0).contains(&weight) {
-            return Err(MatchError::InvalidOption(format!(
-                "last segment weight {weight} is not within 0..=1"
-            )));
-        }
+    /// normalised features there; the song ends before the node does).
+    pub fn with_last(mut self, rows: Vec<Vec<f64>>) -> Result<Self, MatchError> {
         if rows.len() != self.n {
             return Err(MatchError::InvalidGraph(format!(
                 "{} nodes but {} last-segment rows",
@@ -172,13 +163,7 @@ impl MotionSpace {
             flat.extend_from_slice(row);
         }
         self.last = Some(flat);
-        self.last_weight = weight;
         Ok(self)
-    }
-
-    /// Weight of the last segment's terms in the search (1 without [`Self::with_last`]).
-    pub fn last_weight(&self) -> f64 {
-        self.last_weight
     }
 
     /// Whether the last segment shows the nodes otherwise than the others do.
