@@ -20,12 +20,18 @@ async fn raw(srv: &TestServer, path: &str, content_type: &str, body: Vec<u8>) ->
         .unwrap()
 }
 
-/// The server still answers and holds no job from the refused requests.
+/// The server still answers and holds no job from the refused requests. On a connection
+/// of its own: the server closes the connection of a refused upload whose body it did not
+/// read, and a pooled client may race that close by sending on it (`IncompleteMessage`).
 async fn assert_whole(srv: &TestServer, jobs: u64) {
-    let health = srv.client.get(srv.url("/healthz")).send().await.unwrap();
+    let fresh = reqwest::Client::builder()
+        .pool_max_idle_per_host(0)
+        .timeout(Duration::from_secs(60))
+        .build()
+        .unwrap();
+    let health = fresh.get(srv.url("/healthz")).send().await.unwrap();
     assert_eq!(health.status(), 200);
-    let list: Value = srv
-        .client
+    let list: Value = fresh
         .get(srv.url("/jobs"))
         .send()
         .await
