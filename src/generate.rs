@@ -213,6 +213,7 @@ pub fn plan(
     opts: &GenerateOptions,
 ) -> Result<(crate::matching::SongMatch, Vec<DanceSegment>), GenerateError> {
     let segs = dance_segments(music);
+    let segment_s = segment_length_s(&segs);
     let features: Vec<Vec<f64>> = music.segments.iter().map(|s| s.features.clone()).collect();
     let energy: Vec<Vec<f64>> = music.segments.iter().map(|s| s.energy.to_vec()).collect();
     let stats = crate::music::corpus_stats();
@@ -234,8 +235,8 @@ pub fn plan(
         opts.seed,
         &crate::matching::SongFilter {
             style: opts.style.as_deref(),
-            segment_s: segment_length_s(&segs),
-            last_beats: last_segment_beats(music, segment_length_s(&segs)),
+            segment_s,
+            last_beats: last_segment_beats(music, segment_s),
             on_beat: &on_beat,
         },
         &crate::matching::MatchOptions {

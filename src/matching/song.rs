@@ -207,13 +207,7 @@ pub fn song_graph(
     let rendered: Vec<Vec<f64>> = nodes
         .iter()
         .zip(&speeds)
-        .map(|(&g, &s)| {
-            let f: [f64; FEATURE_COUNT] =
-                graph.nodes[g].features.as_slice().try_into().map_err(|_| {
-                    MatchError::InvalidGraph(format!("node {g} has not 37 features"))
-                })?;
-            Ok(rendered_at(&f, s).to_vec())
-        })
+        .map(|(&g, &s)| rendered_row(g, &graph.nodes[g].features, s))
         .collect::<Result<_, MatchError>>()?;
     let stats = FeatureStats::from_rows(&rendered)
         .map_err(|e| MatchError::InvalidGraph(format!("node features: {e}")))?;
@@ -231,6 +225,14 @@ pub fn song_graph(
         band,
         off_beat,
     })
+}
+
+/// Node `g`'s `features` as rendered at playback speed `speed`.
+fn rendered_row(g: usize, features: &[f64], speed: f64) -> Result<Vec<f64>, MatchError> {
+    let f: [f64; FEATURE_COUNT] = features
+        .try_into()
+        .map_err(|_| MatchError::InvalidGraph(format!("node {g} has not 37 features")))?;
+    Ok(rendered_at(&f, speed).to_vec())
 }
 
 /// Units of a window of `units` that a last segment of `last_beats` (of 16) shows: each
@@ -265,11 +267,11 @@ fn last_segment_rows(
         .zip(speeds)
         .map(|(&g, &s)| {
             let n = &graph.nodes[g];
-            let f: [f64; FEATURE_COUNT] = n
-                .features_showing(units_shown(n.units.len(), last_beats))
-                .try_into()
-                .map_err(|_| MatchError::InvalidGraph(format!("node {g} has not 37 features")))?;
-            Ok(rendered_at(&f, s).to_vec())
+            rendered_row(
+                g,
+                n.features_showing(units_shown(n.units.len(), last_beats)),
+                s,
+            )
         })
         .collect::<Result<Vec<_>, _>>()
         .map(Some)
