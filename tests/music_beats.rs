@@ -9,16 +9,25 @@ fn analyse(name: &str) -> music::MusicAnalysis {
     music::analyze_bytes(&read(name), &Limits::default()).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// Where librosa finds beats, ours are its beats. Compared over librosa's span only: it
+/// trims weak beats at either end (and stops where the pulse does), while our beat
+/// envelope, with its low-band term, can still hold the beat there (`crossroads_12s`:
+/// librosa's 14 beats cover 6 s of the 12, ours 26 tracked beats the whole clip, on the
+/// same grid).
 #[test]
 fn clip_beats_match_librosa() {
     let reference = reference("librosa_clips.json");
     for r in &reference.tracks {
         let a = analyse(&r.file);
-        // The tracker's own beats: librosa, like it, stops where the pulse does; the beats
-        // continued from there to the song's ends are not part of the comparison.
-        let [before, after] = a.beats_continued;
-        let tracked = &a.beats_s[before..a.beats_s.len() - after];
-        let f = f_measure(tracked, &r.beats_s);
+        let period = 60.0 / r.tempo_bpm;
+        let (first, last) = (r.beats_s[0], *r.beats_s.last().unwrap());
+        let ours: Vec<f64> = a
+            .beats_s
+            .iter()
+            .copied()
+            .filter(|&b| b > first - 0.5 * period && b < last + 0.5 * period)
+            .collect();
+        let f = f_measure(&ours, &r.beats_s);
         let tempo_err = (a.tempo_bpm - r.tempo_bpm).abs() / r.tempo_bpm;
         assert!(f >= 0.9, "{}: F = {f:.3}", r.file);
         assert!(
@@ -81,6 +90,17 @@ fn click_track_at_120_bpm() {
     assert!(f > 0.9, "F = {f}, beats {:?}", a.beats_s);
 }
 
+/// A fixed, dependency-free uniform noise in [0, 1) (xorshift), so synthetic tracks are
+/// the same on every run.
+fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// Median signed distance (s) from each tracked beat to the nearest of `onsets`.
 fn median_offset(a: &music::MusicAnalysis, onsets: &[f64]) -> f64 {
     let [before, after] = a.beats_continued;
@@ -110,14 +130,8 @@ fn beats_sit_on_the_onsets_of_clicks_and_of_kicks_in_noise() {
     // not drift against it.
     let period = 22.0 * 512.0 / sr as f64;
     let onsets: Vec<f64> = (0..70).map(|k| 1.0 + k as f64 * period).collect();
-    let mut seed = 7u64;
-    let mut noise = || {
-        // xorshift: a fixed, dependency-free white noise in [-1, 1).
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    };
+    let mut uniform = xorshift(7);
+    let mut noise = || 2.0 * uniform() - 1.0;
     let len = sr * 38;
     let mut clicks = vec![0f32; len];
     let mut kicks: Vec<f32> = (0..len).map(|_| (0.1 * noise()) as f32).collect();
@@ -143,6 +157,91 @@ fn beats_sit_on_the_onsets_of_clicks_and_of_kicks_in_noise() {
         (-0.5 * frame..=1.0 * frame + 1e-3).contains(&k),
         "kicks in noise: beats {:+.1} ms off",
         k * 1e3
+    );
+}
+
+/// Four on the floor with an open hi-hat on every off-beat, as much dance music has it:
+/// the beat is the kick drum. The median flux over the mel bands (librosa's envelope) is
+/// louder at the broadband hi-hat and puts every beat on it (F 0.00 against the kicks);
+/// the low-band term of the beat envelope puts them back on the kicks. At 120 BPM, which
+/// is not a whole number of onset frames, so the tracker must follow a period it cannot
+/// hold exactly.
+#[test]
+fn four_on_the_floor_with_off_beat_hi_hats_is_tracked_on_the_kicks() {
+    let sr = 22_050usize;
+    let period = 0.5;
+    let kicks: Vec<f64> = (0..100).map(|k| 0.5 + k as f64 * period).collect();
+    let mut uniform = xorshift(11);
+    let mut noise = || 2.0 * uniform() - 1.0;
+    let len = sr * 52;
+    let mut y: Vec<f32> = (0..len).map(|_| (0.01 * noise()) as f32).collect();
+    for (k, &t) in kicks.iter().enumerate() {
+        let at = (t * sr as f64).round() as usize;
+        let gain = if k % 2 == 0 { 1.0 } else { 0.7 };
+        for i in 0..(0.15 * sr as f64) as usize {
+            let s = i as f64 / sr as f64;
+            let f = 60.0 + 100.0 * (-s * 30.0).exp();
+            y[at + i] +=
+                (gain * (2.0 * std::f64::consts::PI * f * s).sin() * (-s * 20.0).exp()) as f32;
+        }
+        let hat = ((t + 0.5 * period) * sr as f64).round() as usize;
+        for i in 0..(0.04 * sr as f64) as usize {
+            y[hat + i] += (0.3 * noise() * (-(i as f64) / sr as f64 * 80.0).exp()) as f32;
+        }
+    }
+    let a = music::analyze_samples(&y).unwrap();
+    let on = f_measure(&a.beats_s, &kicks);
+    let hats: Vec<f64> = kicks.iter().map(|t| t + 0.5 * period).collect();
+    let off = f_measure(&a.beats_s, &hats);
+    assert!(
+        on >= 0.9,
+        "F against the kicks {on:.2}, against the hi-hats {off:.2}"
+    );
+    assert!(off <= 0.1, "F against the hi-hats {off:.2}");
+}
+
+/// Music without a bass line keeps librosa's beats: high clicks on a steady 120 BPM over a
+/// low rumble that comes and goes at random (a sine of 50–110 Hz in bursts, about six a
+/// second). The low band then holds only the rumble, which does not pulse at the tempo,
+/// so the beat envelope leaves it out (`music::beat_envelope`'s gate: 0.03 here); counted
+/// at full weight it pulls beats off the clicks (F 0.79).
+#[test]
+fn a_low_rumble_off_the_beat_does_not_move_the_beats() {
+    let sr = 22_050usize;
+    let clicks: Vec<f64> = (0..100).map(|k| 0.5 + k as f64 * 0.5).collect();
+    let mut uniform = xorshift(23);
+    let len = sr * 52;
+    let mut y = vec![0f32; len];
+    for &t in &clicks {
+        // A burst at the Nyquist frequency: all its energy far above the low band.
+        let at = (t * sr as f64).round() as usize;
+        for i in 0..200 {
+            y[at + i] += 0.6 * (-(i as f32) / 40.0).exp() * if i % 2 == 0 { 1.0 } else { -1.0 };
+        }
+    }
+    let mut t = 0.0;
+    while t < 51.0 {
+        t += -uniform().max(1e-9).ln() / 6.0;
+        let (f, gain, at) = (
+            50.0 + 60.0 * uniform(),
+            0.5 + 1.0 * uniform(),
+            (t * sr as f64) as usize,
+        );
+        for i in 0..(0.25 * sr as f64) as usize {
+            if at + i >= len {
+                break;
+            }
+            let s = i as f64 / sr as f64;
+            y[at + i] +=
+                (gain * (2.0 * std::f64::consts::PI * f * s).sin() * (-s * 12.0).exp()) as f32;
+        }
+    }
+    let a = music::analyze_samples(&y).unwrap();
+    let f = f_measure(&a.beats_s, &clicks);
+    assert!(
+        f >= 0.95,
+        "F against the clicks {f:.2} at {:.1} BPM",
+        a.tempo_bpm
     );
 }
 

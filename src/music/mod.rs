@@ -190,28 +190,82 @@ pub async fn analyze_bytes_async(
 
 /// Onset envelope, tempo and beat frames of mono audio at [`SAMPLE_RATE`].
 pub struct BeatTrack {
+    /// librosa's onset envelope (median flux over the mel bands): tempo, rhythm features,
+    /// the segment energy.
     pub onset: Vec<f32>,
+    /// What the beats are tracked, continued and weighed on ([`beat_envelope`]).
+    pub beat_envelope: Vec<f32>,
     pub tempo_bpm: f64,
     /// Mean normalised autocorrelation at the tempo lag.
     pub pulse_strength: f64,
     pub beat_frames: Vec<usize>,
 }
 
+/// How much the low-band flux counts against the median flux in [`beat_envelope`], each
+/// in units of its own standard deviation, when the low band pulses at the tempo as
+/// strongly as the median envelope does.
+pub const LOW_BAND_WEIGHT: f32 = 3.0;
+
 pub fn onset_frame_rate() -> f64 {
     SAMPLE_RATE as f64 / onset::HOP as f64
 }
 
+/// `median/σ(median) + g · LOW_BAND_WEIGHT · low/σ(low)`: the median over the mel bands,
+/// as librosa tracks on, follows broadband sounds (hi-hats, snares) and can put the beat
+/// on an off-beat hi-hat over a kick drum on the beat; the low bands (kick drum, bass)
+/// mark which phase the beat is on (Goto 2001). Music without a bass line has only noise
+/// there, so the low term counts for `g = clamp(r_low / r_median, 0, 1)`, `r` each
+/// envelope's autocorrelation at the beat period `period` (frames), normalised by its
+/// variance: how much the envelope pulses at the tempo. A term whose σ is 0 adds nothing.
+pub fn beat_envelope(median: &[f32], low: &[f32], period: usize) -> Vec<f32> {
+    let n = median.len().min(low.len());
+    let (median, low) = (&median[..n], &low[..n]);
+    // 1/σ and the normalised autocorrelation at `period`; (0, 0) for a constant envelope.
+    let shape = |x: &[f32]| {
+        let mean = x.iter().map(|&v| v as f64).sum::<f64>() / n.max(1) as f64;
+        let var = x.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>();
+        if var <= 0.0 {
+            return (0.0, 0.0);
+        }
+        let lagged = if period > 0 && period < n {
+            x.iter()
+                .zip(&x[period..])
+                .map(|(&a, &b)| (a as f64 - mean) * (b as f64 - mean))
+                .sum::<f64>()
+                / var
+        } else {
+            0.0
+        };
+        ((n as f64 / var).sqrt(), lagged)
+    };
+    let ((a, r_med), (b, r_low)) = (shape(median), shape(low));
+    let gate = if r_med > 0.0 {
+        (r_low / r_med).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let b = b * gate * LOW_BAND_WEIGHT as f64;
+    median
+        .iter()
+        .zip(low)
+        .map(|(&m, &l)| (a * m as f64 + b * l as f64) as f32)
+        .collect()
+}
+
 pub fn track_beats(y: &[f32]) -> BeatTrack {
     let fr = onset_frame_rate();
-    let onset = onset::onset_envelope(y, SAMPLE_RATE as f64);
-    let est = tempo::estimate(&onset, fr);
-    let beat_frames = if onset.iter().any(|&v| v > 0.0) {
-        beats::track(&onset, est.bpm, fr)
+    let env = onset::onset_envelopes(y, SAMPLE_RATE as f64);
+    let est = tempo::estimate(&env.median, fr);
+    let period = (fr * 60.0 / est.bpm.max(1e-9)).round() as usize;
+    let beat_envelope = beat_envelope(&env.median, &env.low, period);
+    let beat_frames = if env.median.iter().any(|&v| v > 0.0) {
+        beats::track(&beat_envelope, est.bpm, fr)
     } else {
         Vec::new()
     };
     BeatTrack {
-        onset,
+        onset: env.median,
+        beat_envelope,
         tempo_bpm: est.bpm,
         pulse_strength: est.strength,
         beat_frames,
@@ -244,7 +298,7 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         return Err(MusicError::NoBeat);
     }
     let fr = onset_frame_rate();
-    let (beat_frames, before, after) = beats::extend_to_ends(&bt.beat_frames, &bt.onset);
+    let (beat_frames, before, after) = beats::extend_to_ends(&bt.beat_frames, &bt.beat_envelope);
     let beats_s: Vec<f64> = beat_frames
         .iter()
         // Beats are at least a period apart, so only the first can fall below 0.
@@ -286,7 +340,7 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         duration_s,
         sample_rate: SAMPLE_RATE,
         tempo_bpm: bt.tempo_bpm,
-        beat_strengths: beat_strengths(&bt.onset, &beat_frames),
+        beat_strengths: beat_strengths(&bt.beat_envelope, &beat_frames),
         beats_continued: [before, after],
         beats_s,
         feature_names: feature_names().iter().map(|s| s.to_string()).collect(),
@@ -329,4 +383,59 @@ pub fn beat_strengths(onset: &[f32], beats: &[usize]) -> Vec<f64> {
     raw.iter()
         .map(|v| if p90 > 0.0 { (v / p90).min(1.0) } else { 1.0 })
         .collect()
+}
+
+#[cfg(test)]
+mod beat_envelope_tests {
+    use super::*;
+
+    /// A pulse every `period` frames, `phase` frames in.
+    fn pulses(n: usize, period: usize, phase: usize) -> Vec<f32> {
+        (0..n)
+            .map(|t| if t % period == phase { 1.0 } else { 0.0 })
+            .collect()
+    }
+
+    #[test]
+    fn the_low_band_counts_as_far_as_it_pulses_at_the_tempo() {
+        let (n, p) = (2000, 20);
+        let median = pulses(n, p, 10);
+        let kick = pulses(n, p, 0);
+        // A low band on the beat, pulsing as regularly as the median: full weight, so the
+        // kick's frames outweigh the median's.
+        let b = beat_envelope(&median, &kick, p);
+        assert!(b[0] > 1.5 * b[10], "{} against {}", b[0], b[10]);
+        // Irregular low-band bursts (a fixed pseudo-random pattern, not at the period):
+        // the gate leaves the median's frames on top.
+        let mut x = 7u32;
+        let rumble: Vec<f32> = (0..n)
+            .map(|_| {
+                x = x.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                if (x >> 16).is_multiple_of(17) {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let b = beat_envelope(&median, &rumble, p);
+        let on_median = (0..n)
+            .filter(|t| t % p == 10)
+            .map(|t| b[t])
+            .fold(f32::MAX, f32::min);
+        let on_rumble = (0..n)
+            .filter(|&t| rumble[t] > 0.0 && t % p != 10)
+            .map(|t| b[t])
+            .fold(0f32, f32::max);
+        assert!(
+            on_median > 2.0 * on_rumble,
+            "{on_median} against {on_rumble}"
+        );
+        // A silent low band adds nothing.
+        let b = beat_envelope(&median, &vec![0.0; n], p);
+        assert!(b
+            .iter()
+            .zip(&median)
+            .all(|(x, m)| (x == &0.0) == (m == &0.0)));
+    }
 }

@@ -1,5 +1,7 @@
 //! Onset strength: spectral flux of a log-power mel spectrogram (librosa's
 //! `onset_strength` defaults: n_fft 2048, hop 512, 128 bands, lag 1; the median over bands, as librosa's `beat_track` takes it).
+//! Beside it, the same flux averaged over the bands below [`LOW_BAND_HZ`] (kick drum and
+//! bass), which the beat tracker adds to find the beat's phase (docs/music-analysis.md).
 
 use super::spectral::{power_to_db, MelBank, Stft};
 
@@ -7,8 +9,24 @@ pub const N_FFT: usize = 2048;
 pub const HOP: usize = 512;
 pub const N_MELS: usize = 128;
 
+/// Mel bands whose centre lies below this frequency make the low-band flux.
+pub const LOW_BAND_HZ: f64 = 200.0;
+
 /// Onset envelope, one value per frame of `HOP` samples (frame t centred at t·HOP).
 pub fn onset_envelope(y: &[f32], sr: f64) -> Vec<f32> {
+    onset_envelopes(y, sr).median
+}
+
+/// The two envelopes one mel spectrogram gives, on the same frames and delay.
+pub struct Envelopes {
+    /// Median over all bands of the rectified flux (librosa's `beat_track` envelope).
+    pub median: Vec<f32>,
+    /// Mean over the bands centred below [`LOW_BAND_HZ`].
+    pub low: Vec<f32>,
+}
+
+/// Both envelopes of `y`.
+pub fn onset_envelopes(y: &[f32], sr: f64) -> Envelopes {
     let stft = Stft::new(N_FFT, HOP);
     let mel = MelBank::new(sr, N_FFT, N_MELS);
     let nm = mel.len();
@@ -22,7 +40,36 @@ pub fn onset_envelope(y: &[f32], sr: f64) -> Vec<f32> {
         mel.apply(&power, &mut s[t * nm..(t + 1) * nm]);
     });
     power_to_db(&mut s);
-    flux_from_db(&s, nm)
+    let low_bands = super::spectral::mel_centres_hz(sr, N_MELS)
+        .iter()
+        .take_while(|&&f| f < LOW_BAND_HZ)
+        .count();
+    Envelopes {
+        median: flux_from_db(&s, nm),
+        low: band_flux_from_db(&s, nm, low_bands),
+    }
+}
+
+/// Half-wave rectified first difference, mean over bands `0..bands`, with the delay of
+/// [`flux_from_db`].
+fn band_flux_from_db(s: &[f32], nm: usize, bands: usize) -> Vec<f32> {
+    let n = s.len() / nm;
+    let pad = 1 + N_FFT / (2 * HOP);
+    let mut env = vec![0f32; n];
+    if bands == 0 {
+        return env;
+    }
+    for t in 1..n {
+        let (a, b) = (
+            &s[(t - 1) * nm..(t - 1) * nm + bands],
+            &s[t * nm..t * nm + bands],
+        );
+        let v = a.iter().zip(b).map(|(a, b)| (b - a).max(0.0)).sum::<f32>() / bands as f32;
+        if t - 1 + pad < n {
+            env[t - 1 + pad] = v;
+        }
+    }
+    env
 }
 
 /// Half-wave rectified first difference, median over bands; delayed by

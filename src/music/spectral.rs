@@ -97,6 +97,15 @@ fn mel_to_hz(m: f64) -> f64 {
     }
 }
 
+/// Centre frequencies (Hz) of the `n_mels` bands of [`MelBank::new`] (librosa's
+/// `mel_frequencies(n_mels + 2, 0, sr/2)[1:-1]`).
+pub fn mel_centres_hz(sr: f64, n_mels: usize) -> Vec<f64> {
+    let (lo, hi) = (hz_to_mel(0.0), hz_to_mel(sr / 2.0));
+    (1..=n_mels)
+        .map(|i| mel_to_hz(lo + (hi - lo) * i as f64 / (n_mels + 1) as f64))
+        .collect()
+}
+
 /// Sparse triangular mel filter bank with Slaney area normalisation.
 pub struct MelBank {
     /// Per band: first bin and weights.
