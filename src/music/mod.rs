@@ -52,8 +52,8 @@ pub struct MusicAnalysis {
     pub sample_rate: u32,
     pub tempo_bpm: f64,
     pub beats_s: Vec<f64>,
-    /// Onset strength at each beat over the song's 90th percentile of them, clamped to
-    /// `[0, 1]`: how strongly the music marks the beat.
+    /// Beat-envelope strength at each beat ([`beat_envelope`]) over the song's 90th
+    /// percentile of them, clamped to `[0, 1]`: how strongly the music marks the beat.
     #[serde(default)]
     pub beat_strengths: Vec<f64>,
     /// Beats added before the first and after the last tracked one, continuing the
