@@ -3,13 +3,18 @@
 
 const TIGHTNESS: f64 = 100.0;
 
+/// The beat period of `bpm` in whole onset frames (at least one), as the tracker uses it.
+pub fn period_frames(bpm: f64, frame_rate: f64) -> f64 {
+    (frame_rate * 60.0 / bpm).round().max(1.0)
+}
+
 /// Beat frames for an onset envelope and a tempo.
 pub fn track(onset: &[f32], bpm: f64, frame_rate: f64) -> Vec<usize> {
     let n = onset.len();
     if n < 3 || bpm <= 0.0 {
         return Vec::new();
     }
-    let period = (frame_rate * 60.0 / bpm).round().max(1.0);
+    let period = period_frames(bpm, frame_rate);
     let p = period as usize;
     // Normalise by the standard deviation, then smooth with a narrow Gaussian.
     let mean = onset.iter().map(|&v| v as f64).sum::<f64>() / n as f64;

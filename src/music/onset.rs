@@ -44,52 +44,36 @@ pub fn onset_envelopes(y: &[f32], sr: f64) -> Envelopes {
         .iter()
         .take_while(|&&f| f < LOW_BAND_HZ)
         .count();
-    Envelopes {
-        median: flux_from_db(&s, nm),
-        low: band_flux_from_db(&s, nm, low_bands),
-    }
+    flux_from_db(&s, nm, low_bands)
 }
 
-/// Half-wave rectified first difference, mean over bands `0..bands`, with the delay of
-/// [`flux_from_db`].
-fn band_flux_from_db(s: &[f32], nm: usize, bands: usize) -> Vec<f32> {
+/// Half-wave rectified first difference of each band: its median over all bands and its
+/// mean over bands `0..low_bands`, in one pass; delayed by lag + n_fft/(2·hop) frames as
+/// librosa does for centred frames.
+pub fn flux_from_db(s: &[f32], nm: usize, low_bands: usize) -> Envelopes {
     let n = s.len() / nm;
     let pad = 1 + N_FFT / (2 * HOP);
-    let mut env = vec![0f32; n];
-    if bands == 0 {
-        return env;
-    }
-    for t in 1..n {
-        let (a, b) = (
-            &s[(t - 1) * nm..(t - 1) * nm + bands],
-            &s[t * nm..t * nm + bands],
-        );
-        let v = a.iter().zip(b).map(|(a, b)| (b - a).max(0.0)).sum::<f32>() / bands as f32;
-        if t - 1 + pad < n {
-            env[t - 1 + pad] = v;
-        }
-    }
-    env
-}
-
-/// Half-wave rectified first difference, median over bands; delayed by
-/// lag + n_fft/(2·hop) frames as librosa does for centred frames.
-pub fn flux_from_db(s: &[f32], nm: usize) -> Vec<f32> {
-    let n = s.len() / nm;
-    let pad = 1 + N_FFT / (2 * HOP);
-    let mut env = vec![0f32; n];
+    let low_bands = low_bands.min(nm);
+    let mut median_env = vec![0f32; n];
+    let mut low_env = vec![0f32; n];
     let mut d = vec![0f32; nm];
     for t in 1..n {
         let (a, b) = (&s[(t - 1) * nm..t * nm], &s[t * nm..(t + 1) * nm]);
         for ((d, a), b) in d.iter_mut().zip(a).zip(b) {
             *d = (b - a).max(0.0);
         }
-        let v = median(&mut d);
         if t - 1 + pad < n {
-            env[t - 1 + pad] = v;
+            // The low bands' mean before the median reorders `d`.
+            if low_bands > 0 {
+                low_env[t - 1 + pad] = d[..low_bands].iter().sum::<f32>() / low_bands as f32;
+            }
+            median_env[t - 1 + pad] = median(&mut d);
         }
     }
-    env
+    Envelopes {
+        median: median_env,
+        low: low_env,
+    }
 }
 
 fn median(v: &mut [f32]) -> f32 {

@@ -97,13 +97,20 @@ fn mel_to_hz(m: f64) -> f64 {
     }
 }
 
-/// Centre frequencies (Hz) of the `n_mels` bands of [`MelBank::new`] (librosa's
-/// `mel_frequencies(n_mels + 2, 0, sr/2)[1:-1]`).
-pub fn mel_centres_hz(sr: f64, n_mels: usize) -> Vec<f64> {
+/// The `n_mels + 2` band edges (Hz) of [`MelBank::new`], evenly spaced on the mel scale
+/// from 0 to `sr/2` (librosa's `mel_frequencies(n_mels + 2, 0, sr/2)`): band `i` rises
+/// from edge `i`, peaks at edge `i + 1` and falls to edge `i + 2`.
+fn mel_edges_hz(sr: f64, n_mels: usize) -> Vec<f64> {
     let (lo, hi) = (hz_to_mel(0.0), hz_to_mel(sr / 2.0));
-    (1..=n_mels)
+    (0..n_mels + 2)
         .map(|i| mel_to_hz(lo + (hi - lo) * i as f64 / (n_mels + 1) as f64))
         .collect()
+}
+
+/// Centre frequencies (Hz) of the `n_mels` bands of [`MelBank::new`].
+pub fn mel_centres_hz(sr: f64, n_mels: usize) -> Vec<f64> {
+    let edges = mel_edges_hz(sr, n_mels);
+    edges[1..=n_mels].to_vec()
 }
 
 /// Sparse triangular mel filter bank with Slaney area normalisation.
@@ -115,10 +122,7 @@ pub struct MelBank {
 impl MelBank {
     pub fn new(sr: f64, n_fft: usize, n_mels: usize) -> Self {
         let bins = n_fft / 2 + 1;
-        let (lo, hi) = (hz_to_mel(0.0), hz_to_mel(sr / 2.0));
-        let mel_f: Vec<f64> = (0..n_mels + 2)
-            .map(|i| mel_to_hz(lo + (hi - lo) * i as f64 / (n_mels + 1) as f64))
-            .collect();
+        let mel_f = mel_edges_hz(sr, n_mels);
         let fft_f: Vec<f64> = (0..bins).map(|k| k as f64 * sr / n_fft as f64).collect();
         let bands = (0..n_mels)
             .map(|i| {
