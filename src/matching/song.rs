@@ -102,17 +102,18 @@ fn pick_band(graph: &MotionGraph, styled: &[bool], unit_speeds: &[(f64, f64)]) -
     // Double time (a window of more than 16 motion beats on a 16-beat segment) puts
     // half its accents between the beats: it is offered only where nothing else fits.
     let double = |i: usize| graph.nodes[i].beats > 16;
-    // In turn: single and half time within the playback limits, then double time within
-    // them, with [`MIN_WINDOWS`] windows; then the same with fewer (a style with little
-    // material: repeating a few windows at a natural speed looks better than playing
-    // them at twice it); then anything at any speed. A tier is taken by its first band
-    // with enough windows; the last tier, whatever it has.
+    // In turn: single and half time within the playback limits with [`MIN_WINDOWS`]
+    // windows, then with fewer (a slow song or a style with little material: repeating a
+    // few windows at a natural speed looks better than playing them at twice it, and
+    // keeps every accent on a beat); then double time within the limits, with as many and
+    // then with fewer; then anything at any speed. A tier is taken by its first band with
+    // enough windows; the last tier, whatever it has.
     let within = |b: &(f64, f64)| b.0 >= PLAYBACK.0 && b.1 <= PLAYBACK.1;
     type Tier<'a> = (bool, &'a dyn Fn(&(f64, f64)) -> bool, usize);
     let tiers: [Tier; 5] = [
         (false, &within, MIN_WINDOWS),
-        (true, &within, MIN_WINDOWS),
         (false, &within, MIN_FEW_WINDOWS),
+        (true, &within, MIN_WINDOWS),
         (true, &within, MIN_FEW_WINDOWS),
         (true, &|b| !within(b), 1),
     ];
