@@ -492,6 +492,66 @@ fn known_pose_jumps_are_repaired_without_a_jerk_spike() {
     }
 }
 
+/// Rotation flips are found at ingest and repaired on their limb: in the CMU modern-dance
+/// clips a thigh turns 180° about itself for a few 120 fps frames (the knee jumps by half the
+/// thigh's length and back: the right one in 05_18, the left in 05_20). Measured at the clip's own frame rate, where a
+/// time-warped dance can land on any frame, the source file holds a jerk spike above 5× its
+/// 95th percentile there and the stored clip does not (that the rest of the body keeps its
+/// captured motion: `motion::flip`'s unit tests).
+#[test]
+fn rotation_flips_are_repaired_on_their_limb() {
+    let lib = library();
+    for (name, from_s, to_s) in [("05_18", 10.70, 11.25), ("05_20", 5.55, 5.75)] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("data/motions/cmu/{name}.bvh.gz"));
+        let raw = motion::load_file(&path).unwrap();
+        let before = own_rate_jerk_ratio(&raw, 1.0, from_s, to_s);
+        let clip = lib.clips.iter().find(|c| c.name == name).unwrap();
+        let stored = Clip {
+            skeleton: lib.skeleton.clone(),
+            frame_time: 1.0 / clip.fps,
+            values: clip.values.clone(),
+        };
+        let after = own_rate_jerk_ratio(&stored, lib.unit_m, from_s, to_s);
+        assert!(
+            before > 5.0,
+            "{name}: the source's flip shows at {before:.2}×"
+        );
+        assert!(after < 5.0, "{name}: {after:.2}× after the repair");
+    }
+}
+
+/// The largest summed root-relative joint jerk (third differences at the clip's own frame
+/// rate) within `from_s..to_s` over its 95th percentile in the whole clip.
+fn own_rate_jerk_ratio(clip: &Clip, unit_m: f64, from_s: f64, to_s: f64) -> f64 {
+    let (jerk, p95) = summed_jerk(&fk::clip_positions_m(clip, unit_m), 1);
+    let fps = clip.fps();
+    let (a, b) = ((from_s * fps) as usize - 3, (to_s * fps) as usize - 3);
+    jerk[a..b].iter().fold(0.0f64, |m, v| m.max(*v)) / p95
+}
+
+/// Summed root-relative joint jerk from samples `step` frames apart (entry `i` ends at
+/// frame `3·step + i·step`), and its 95th percentile.
+fn summed_jerk(pts: &[Vec<glam::DVec3>], step: usize) -> (Vec<f64>, f64) {
+    let rel = |t: usize, j: usize| pts[t][j] - pts[t][0];
+    let jerk: Vec<f64> = (3 * step..pts.len())
+        .step_by(step)
+        .map(|t| {
+            (0..pts[t].len())
+                .map(|j| {
+                    let d = rel(t, j) - 3.0 * rel(t - step, j) + 3.0 * rel(t - 2 * step, j)
+                        - rel(t - 3 * step, j);
+                    d.length()
+                })
+                .sum()
+        })
+        .collect();
+    let mut sorted = jerk.clone();
+    sorted.sort_by(f64::total_cmp);
+    let p95 = sorted[(sorted.len() as f64 * 0.95) as usize];
+    (jerk, p95)
+}
+
 /// The largest summed root-relative joint jerk at 30 Hz of a bundled clip (as stored,
 /// cleaned) within frames `from..to`, and the clip's 95th percentile of it.
 fn jerk_peak(name: &str, from: usize, to: usize) -> (f64, f64) {
@@ -502,22 +562,8 @@ fn jerk_peak(name: &str, from: usize, to: usize) -> (f64, f64) {
         frame_time: 1.0 / clip.fps,
         values: clip.values.clone(),
     };
-    let pts = fk::clip_positions_m(&frames, lib.unit_m);
-    // Summed root-relative joint jerk at 30 Hz (every other frame of 60 fps).
-    let rel = |t: usize, j: usize| pts[t][j] - pts[t][0];
-    let jerk: Vec<f64> = (6..pts.len())
-        .step_by(2)
-        .map(|t| {
-            (0..pts[t].len())
-                .map(|j| {
-                    (rel(t, j) - 3.0 * rel(t - 2, j) + 3.0 * rel(t - 4, j) - rel(t - 6, j)).length()
-                })
-                .sum()
-        })
-        .collect();
-    let mut sorted = jerk.clone();
-    sorted.sort_by(f64::total_cmp);
-    let p95 = sorted[(sorted.len() as f64 * 0.95) as usize];
+    // At 30 Hz: every other frame of 60 fps.
+    let (jerk, p95) = summed_jerk(&fk::clip_positions_m(&frames, lib.unit_m), 2);
     let around = jerk[(from - 6) / 2..(to - 6) / 2]
         .iter()
         .fold(0.0f64, |a, b| a.max(*b));

@@ -38,6 +38,10 @@ pub struct Repair {
     pub end: usize,
     /// Peak `A(t)` over the clip's 95th percentile (0 for ranges given by the manifest).
     pub peak_ratio: f64,
+    /// For a rotation flip (`motion::flip`): the limb that was replaced, the rest of the
+    /// body kept as captured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flip: Option<super::flip::Flip>,
 }
 
 /// Summed root-relative acceleration per frame (entries 0 and n−1 are 0).
@@ -110,6 +114,7 @@ pub fn detect(points: &[Vec<DVec3>], joints: &[usize], fps: f64, first: usize) -
             start: s,
             end: e,
             peak_ratio: peak,
+            flip: None,
         });
     }
     out
@@ -122,6 +127,18 @@ pub fn detect(points: &[Vec<DVec3>], joints: &[usize], fps: f64, first: usize) -
 /// the gap). Frames inside `skip` (other stretches being repaired) are left out of the
 /// ends' fits. Ranges touching the clip's ends hold the nearest good frame.
 pub fn repair(clip: &mut Clip, start: usize, end: usize, skip: &[(usize, usize)]) {
+    repair_joints(clip, start, end, skip, None);
+}
+
+/// `repair` of the joints `only` marks (every joint when `None`); the others keep their
+/// channel values.
+pub fn repair_joints(
+    clip: &mut Clip,
+    start: usize,
+    end: usize,
+    skip: &[(usize, usize)],
+    only: Option<&[bool]>,
+) {
     let n = clip.frame_count();
     if n < 2 || start > end || start >= n {
         return;
@@ -137,9 +154,17 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize, skip: &[(usize, usize)]
         (None, None) => return,
     };
     let fa = frame(&clip.values, a);
+    let starts = clip.skeleton.channel_starts();
+    let keep = |j: usize| only.is_some_and(|m| !m[j]);
     if a == b {
         for f in start..=end {
-            clip.values[f * cc..(f + 1) * cc].copy_from_slice(&fa);
+            for (j, joint) in clip.skeleton.joints.iter().enumerate() {
+                if !keep(j) {
+                    let range = starts[j]..starts[j] + joint.channels.len();
+                    clip.values[f * cc + range.start..f * cc + range.end]
+                        .copy_from_slice(&fa[range]);
+                }
+            }
         }
         return;
     }
@@ -161,7 +186,6 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize, skip: &[(usize, usize)]
         .iter()
         .map(|&x| frame(&clip.values, b + x as usize))
         .collect();
-    let starts = clip.skeleton.channel_starts();
     let h = (b - a).max(1) as f64;
     let joints = clip.skeleton.joints.len();
     // Per joint: both ends as (value, velocity, acceleration) of the translation and of the
@@ -191,8 +215,11 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize, skip: &[(usize, usize)]
         .collect();
     for f in start..=end {
         let w = QuinticHermite::at((f - a) as f64 / h);
-        let mut out = vec![0.0; cc];
+        let mut out = frame(&clip.values, f);
         for (j, joint) in clip.skeleton.joints.iter().enumerate() {
+            if keep(j) {
+                continue;
+            }
             let [ta, tb, ra, rb] = &ends[j];
             let t = w.curve(ta, tb, h);
             let q = plan.local(&before[0], j).1 * glam::DQuat::from_scaled_axis(w.curve(ra, rb, h));
@@ -354,13 +381,24 @@ pub fn repair_clip(
     joints: &[usize],
 ) -> Vec<Repair> {
     let fps = clip.fps();
+    // Flips first, limb by limb: the position detector below then sees the repaired limbs.
+    let flips = repair_flips(clip, points, first, joints);
+    let repaired;
+    let points = if flips.is_empty() {
+        points
+    } else {
+        repaired = super::fk::clip_points_m(clip, unit_m);
+        &repaired[..]
+    };
     let mut found = detect(points, joints, fps, first);
     for &(s, e) in known {
-        if !found.iter().any(|r| r.start <= e && r.end >= s) {
+        let covered = |r: &Repair| r.start <= e && r.end >= s;
+        if !found.iter().chain(&flips).any(covered) {
             found.push(Repair {
                 start: s,
                 end: e,
                 peak_ratio: 0.0,
+                flip: None,
             });
         }
     }
@@ -410,8 +448,49 @@ pub fn repair_clip(
         }
         found.extend(again);
     }
+    found.extend(flips);
     found.sort_by_key(|r| (r.start, r.end));
     found
+}
+
+/// Find and repair the rotation flips of `clip` (`motion::flip`) on the limbs they happen
+/// in; `points` are the clip's positions before, `joints` the key points.
+fn repair_flips(
+    clip: &mut Clip,
+    points: &[Vec<DVec3>],
+    first: usize,
+    joints: &[usize],
+) -> Vec<Repair> {
+    use super::flip;
+    let stretches = flip::find(clip, &flip::movers(clip, joints), first);
+    if stretches.is_empty() {
+        return Vec::new();
+    }
+    let spans: Vec<(usize, usize)> = stretches.iter().map(|s| (s.start, s.end)).collect();
+    for s in &stretches {
+        let mask = flip::limb_mask(clip, s.limb);
+        repair_joints(clip, s.start, s.end, &spans, Some(&mask));
+    }
+    // Reported like a detected glitch: how far the key points jumped, on the same scale.
+    let a = relative_acceleration(points, joints);
+    let scale = percentile(a[first.min(a.len())..].to_vec(), 0.95).max(f64::MIN_POSITIVE);
+    stretches
+        .iter()
+        .map(|s| {
+            let around = s.start.saturating_sub(1)..(s.end + 2).min(a.len());
+            let peak = a[around].iter().fold(0.0f64, |m, v| m.max(*v)) / scale;
+            Repair {
+                start: s.start,
+                end: s.end,
+                // Positive, as for any detected repair, even where no key point moved.
+                peak_ratio: peak.max(f64::MIN_POSITIVE),
+                flip: Some(flip::Flip {
+                    joint: clip.skeleton.joints[s.limb].name.clone(),
+                    degrees: s.degrees,
+                }),
+            }
+        })
+        .collect()
 }
 
 /// Inclusive spans sorted by start, with those at most `gap` frames apart joined.
@@ -428,7 +507,7 @@ pub fn merge_spans(mut spans: Vec<(usize, usize)>, gap: usize) -> Vec<(usize, us
 }
 
 /// Time added on each side of a detected glitch before it is repaired, s.
-const MARGIN_S: f64 = 0.1;
+pub const MARGIN_S: f64 = 0.1;
 
 /// Detection passes after the first repair.
 const REPASSES: usize = 2;

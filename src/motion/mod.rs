@@ -15,6 +15,7 @@ pub mod ease;
 pub mod error;
 pub mod features;
 pub mod fk;
+pub mod flip;
 pub mod footlock;
 pub mod glitch;
 pub mod retarget;

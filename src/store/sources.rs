@@ -150,8 +150,10 @@ mod tests {
         let (meta, reference) = m.lookup(&dir.join("cmu/05_05.bvh.gz")).unwrap();
         assert_eq!(meta.style.as_deref(), Some("modern"));
         assert_eq!(meta.trim_start, 5);
-        assert!(meta.avoid.contains(&[874, 874]));
         assert!(!reference);
+        let (meta, _) = m.lookup(&dir.join("cmu/60_08.bvh.gz")).unwrap();
+        assert_eq!(meta.style.as_deref(), Some("salsa"));
+        assert!(meta.avoid.contains(&[2930, 2958]));
         assert!(
             m.lookup(&dir.join("cmu/05_02.bvh.gz")).unwrap().1,
             "05_02 is the reference clip"
