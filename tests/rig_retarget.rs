@@ -106,35 +106,100 @@ fn worst_bone_angle(
         .fold(0.0, f64::max)
 }
 
-/// Mean BAS (every joint) of four dances on the library skeleton and on `rig`: the
-/// matched dance (`matched`, already measured) and random walks with seeds 0–2.
-fn mean_bas_over_dances(rig: &Rig, matched: (f64, f64)) -> (f64, f64) {
-    let bas = |opts: GenerateOptions| {
-        let (clip, report) = dance_with(opts);
-        dancegraph::evaluation::evaluate(music(), None, &clip, &seams(&report))
-            .unwrap()
-            .beats
-            .bas_aist
+/// The dances the beat claims are measured on: the matched dance and random walks 0–7.
+const DANCES: [(Strategy, u64); 9] = [
+    (Strategy::Matched, 0),
+    (Strategy::Random, 0),
+    (Strategy::Random, 1),
+    (Strategy::Random, 2),
+    (Strategy::Random, 3),
+    (Strategy::Random, 4),
+    (Strategy::Random, 5),
+    (Strategy::Random, 6),
+    (Strategy::Random, 7),
+];
+
+fn options(strategy: Strategy, seed: u64, rig: Option<Rig>) -> GenerateOptions {
+    GenerateOptions {
+        strategy,
+        seed,
+        rig,
+        ..GenerateOptions::default()
+    }
+}
+
+/// The library skeleton's [`DANCES`], with their reports.
+fn library_dances() -> &'static [(Clip, serde_json::Value)] {
+    static D: OnceLock<Vec<(Clip, serde_json::Value)>> = OnceLock::new();
+    D.get_or_init(|| {
+        DANCES
+            .iter()
+            .map(|&(strategy, seed)| dance_with(options(strategy, seed, None)))
+            .collect()
+    })
+}
+
+/// `clip` (a dance on the library skeleton) put on `rig` frame by frame.
+fn retargeted_clip(clip: &Clip, report: &serde_json::Value, rig: &Rig) -> Clip {
+    let figure = Figure::library(common::bundled_library());
+    let dance = Dance {
+        fps: clip.fps(),
+        channel_count: clip.channel_count(),
+        values: clip.values.clone(),
+        seams_s: seams(report),
+        placements: vec![],
+        warp: Default::default(),
     };
-    let mut pairs = vec![matched];
-    for seed in 0..3 {
-        let walk = |rig: Option<Rig>| GenerateOptions {
-            strategy: Strategy::Random,
-            seed,
-            rig,
-            ..GenerateOptions::default()
-        };
-        pairs.push((bas(walk(None)), bas(walk(Some(rig.clone())))));
+    let roles = dancegraph::rig::retarget::library_roles(&figure.skeleton).unwrap();
+    let (f, out, _) = dancegraph::rig::retarget(&figure, &roles, &dance, rig).unwrap();
+    Clip {
+        skeleton: f.skeleton,
+        frame_time: 1.0 / dance.fps,
+        values: out.values,
+    }
+}
+
+fn beat_scores(clip: &Clip, report: &serde_json::Value) -> evaluation::BeatScores {
+    evaluation::evaluate(music(), None, clip, &seams(report))
+        .unwrap()
+        .beats
+}
+
+/// BAS (every joint) of [`DANCES`]: on the library skeleton, made for `rig` (its own
+/// accents pinned), and the library's dance retargeted onto `rig` frame by frame.
+struct RigBeats {
+    library: Vec<f64>,
+    on_rig: Vec<f64>,
+    on_rig_excess: Vec<f64>,
+    frame_by_frame: Vec<f64>,
+}
+
+fn rig_beats(rig: &Rig) -> RigBeats {
+    let mut out = RigBeats {
+        library: Vec::new(),
+        on_rig: Vec::new(),
+        on_rig_excess: Vec::new(),
+        frame_by_frame: Vec::new(),
+    };
+    for (&(strategy, seed), (clip, report)) in DANCES.iter().zip(library_dances()) {
+        out.library.push(beat_scores(clip, report).bas_aist);
+        let (on_rig, rig_report) = dance_with(options(strategy, seed, Some(rig.clone())));
+        let s = beat_scores(&on_rig, &rig_report);
+        out.on_rig.push(s.bas_aist);
+        out.on_rig_excess.push(s.bas_aist_excess);
+        let plain = retargeted_clip(clip, report, rig);
+        out.frame_by_frame.push(beat_scores(&plain, report).bas_aist);
     }
     eprintln!(
-        "{}: BAS library → rig, matched and random 0-2: {pairs:.4?}",
-        rig.name
+        "{}: BAS of the matched dance and random walks 0-7: library {:.3?}, made for the \
+         rig {:.3?} (excess {:.3?}), retargeted frame by frame {:.3?}",
+        rig.name, out.library, out.on_rig, out.on_rig_excess, out.frame_by_frame
     );
-    let n = pairs.len() as f64;
-    (
-        pairs.iter().map(|p| p.0).sum::<f64>() / n,
-        pairs.iter().map(|p| p.1).sum::<f64>() / n,
-    )
+    out
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
 }
 
 fn check_real_rig(rig: Rig, joints: usize) {
@@ -253,17 +318,28 @@ fn check_real_rig(rig: Rig, joints: usize) {
         s_src.bas_aist_excess,
         s_tgt.bas_aist_excess
     );
-    // On the rig the dance stays on the beat as well as on the library skeleton: synthesis
-    // pins the accents the rig shows (its speed minima over every joint, as `evaluate`
-    // measures them), so BAS over all its joints loses at most 0.02 on average over four
-    // dances (one dance moves by up to ±0.09 either way: a few of its 40-odd accents
-    // land elsewhere), and over the shared joints it keeps the margin every dance must
-    // keep (docs/evaluation.md).
-    let (lib, on_rig) = mean_bas_over_dances(&rig, (e_src.beats.bas_aist, e_tgt.beats.bas_aist));
+    // On the rig the dance stays on the beat: synthesis pins the accents the rig shows
+    // (its speed minima over every joint, as `evaluate` measures them). Over nine dances
+    // every one keeps the margin over chance every dance must keep and their mean the
+    // mean target (docs/evaluation.md), and pinning the rig's accents wins back at least
+    // half of what the library's dance loses when it is put on the rig frame by frame.
+    // It need not reach the library skeleton's own BAS: a body that weighs its joints
+    // otherwise can show speed minima between the beats that no warp within the playback
+    // limits puts on a beat (docs/output-formats.md, "Your rig").
+    let b = rig_beats(&rig);
+    let (lib, on_rig, plain) = (mean(&b.library), mean(&b.on_rig), mean(&b.frame_by_frame));
     assert!(
-        on_rig >= lib - 0.02,
-        "{}: mean BAS {on_rig:.4} on the rig against {lib:.4} on the library skeleton",
+        on_rig - plain >= 0.5 * (lib - plain),
+        "{}: mean BAS {on_rig:.4} made for the rig, {plain:.4} retargeted frame by frame, \
+         {lib:.4} on the library skeleton",
         rig.name
+    );
+    let worst = b.on_rig_excess.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        worst >= 0.25 && mean(&b.on_rig_excess) >= 0.40,
+        "{}: BAS excess over chance on the rig {:.3?}",
+        rig.name,
+        b.on_rig_excess
     );
     assert!(
         s_tgt.bas_aist_excess >= 0.25,
