@@ -188,7 +188,8 @@ fn rig_beats(rig: &Rig) -> RigBeats {
         out.on_rig.push(s.bas_aist);
         out.on_rig_excess.push(s.bas_aist_excess);
         let plain = retargeted_clip(clip, report, rig);
-        out.frame_by_frame.push(beat_scores(&plain, report).bas_aist);
+        out.frame_by_frame
+            .push(beat_scores(&plain, report).bas_aist);
     }
     eprintln!(
         "{}: BAS of the matched dance and random walks 0-7: library {:.3?}, made for the \
@@ -334,7 +335,11 @@ fn check_real_rig(rig: Rig, joints: usize) {
          {lib:.4} on the library skeleton",
         rig.name
     );
-    let worst = b.on_rig_excess.iter().copied().fold(f64::INFINITY, f64::min);
+    let worst = b
+        .on_rig_excess
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     assert!(
         worst >= 0.25 && mean(&b.on_rig_excess) >= 0.40,
         "{}: BAS excess over chance on the rig {:.3?}",

@@ -16,6 +16,8 @@ use symphonia::core::probe::Hint;
 
 use super::{Limits, MusicError};
 
+mod split;
+
 /// Mono samples at the file's own rate.
 #[derive(Debug, Clone)]
 pub struct Decoded {
@@ -42,12 +44,18 @@ pub fn decode(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
     // symphonia asserts on some crafted headers (a zero time base, ...): such a
     // file is broken, not a reason to take the worker down.
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        decode_checked(bytes, limits)
+        decode_checked(bytes, limits, Some(split::MIN_SPLIT_S))
     }))
     .map_err(|_| MusicError::DecodeFailed("the decoder crashed on this file".into()))?
 }
 
-fn decode_checked(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> {
+/// [`decode`] without the panic guard; a Vorbis or MP3 stream of at least `split_from_s`
+/// seconds is decoded in two halves when it can be (`None`: always in one pass).
+fn decode_checked(
+    bytes: &[u8],
+    limits: &Limits,
+    split_from_s: Option<f64>,
+) -> Result<Decoded, MusicError> {
     if bytes.is_empty() {
         return Err(MusicError::Empty);
     }
@@ -67,6 +75,18 @@ fn decode_checked(bytes: &[u8], limits: &Limits) -> Result<Decoded, MusicError> 
             }
             other => MusicError::DecodeFailed(other.to_string()),
         })?;
+    // A long Vorbis or MP3 stream decodes as two halves on two cores when it can
+    // (`split`); otherwise, and on anything unusual, in one pass.
+    let split_from = split_from_s.filter(|&s| split::middle(&track, s).is_some());
+    if let Some(min_s) = split_from {
+        if let Some(mono) = split::decode(bytes, limits, min_s) {
+            let end = End {
+                cut_short: ogg_cut_short(bytes),
+                ..End::default()
+            };
+            return finish(mono, declared_s, end);
+        }
+    }
     let mut mono = Mono::new(limits);
     let mut end = decode_packets(
         format.as_mut(),
