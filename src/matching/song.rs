@@ -352,7 +352,78 @@ pub fn match_song(
 
 #[cfg(test)]
 mod tests {
-    use super::units_shown;
+    use super::{pick_band, units_shown, MIN_FEW_WINDOWS, MIN_WINDOWS};
+    use crate::graph::{Edge, MotionGraph, Node};
+
+    /// Windows of `beats` motion beats, each group of `(count, beats, speed)` joined in a
+    /// ring (one strongly connected component per group); returns the graph and every
+    /// window's (slowest, fastest) unit speed.
+    fn rings(groups: &[(usize, usize, f64)]) -> (MotionGraph, Vec<(f64, f64)>) {
+        let mut g = MotionGraph::default();
+        let mut speeds = Vec::new();
+        for &(count, beats, speed) in groups {
+            let first = g.nodes.len();
+            for k in 0..count {
+                g.nodes.push(Node {
+                    window_id: (first + k) as i64,
+                    units: vec![],
+                    beats,
+                    style: None,
+                    duration_s: 1.0,
+                    features: vec![],
+                    prefix_features: vec![],
+                });
+                let to = first + (k + 1) % count;
+                g.edges.push(vec![Edge {
+                    to,
+                    natural: true,
+                    cost: 0.0,
+                    theta: 0.0,
+                    dx: 0.0,
+                    dz: 0.0,
+                }]);
+                speeds.push((speed, speed));
+            }
+        }
+        (g, speeds)
+    }
+
+    /// Windows the picked band offers, and how many of them are double time.
+    fn picked(groups: &[(usize, usize, f64)]) -> (usize, usize, (f64, f64)) {
+        let (g, speeds) = rings(groups);
+        let styled = vec![true; g.nodes.len()];
+        let (band, members, _) = pick_band(&g, &styled, &speeds).expect("a band");
+        let double = members.iter().filter(|&&i| g.nodes[i].beats > 16).count();
+        (members.len(), double, band)
+    }
+
+    #[test]
+    fn a_few_windows_in_single_time_come_before_double_time() {
+        // Plenty of single time: it is taken in the narrowest band.
+        assert_eq!(
+            picked(&[(30, 16, 1.0), (200, 32, 1.0)]),
+            (30, 0, (0.8, 1.25))
+        );
+        // A slow song: 18 single-time windows (under MIN_WINDOWS, at least
+        // MIN_FEW_WINDOWS) and 232 double-time ones; the few single-time ones win.
+        assert!((MIN_FEW_WINDOWS..MIN_WINDOWS).contains(&18));
+        assert_eq!(
+            picked(&[(18, 16, 1.0), (232, 32, 1.0)]),
+            (18, 0, (0.8, 1.25))
+        );
+        // Too few single-time windows: double time within the limits.
+        assert_eq!(
+            picked(&[(3, 16, 1.0), (40, 32, 1.0)]),
+            (40, 40, (0.8, 1.25))
+        );
+        // Single time only at 1.45x: the widest band within the limits, not double time.
+        assert_eq!(
+            picked(&[(30, 16, 1.45), (40, 32, 1.0)]),
+            (30, 0, (0.67, 1.5))
+        );
+        // Nothing within the playback limits: whatever plays at any speed.
+        assert_eq!(picked(&[(5, 16, 2.0), (3, 32, 0.3)]).0, 5);
+    }
 
     #[test]
     fn a_short_last_segment_shows_the_first_units_of_its_window() {
