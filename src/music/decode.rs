@@ -257,6 +257,9 @@ struct Mono {
     channels: usize,
     max_channels: usize,
     max_duration_s: f64,
+    /// Bytes these samples may take (`DECODE_BUDGET_BYTES`; each half of a split decode
+    /// gets a share).
+    budget_bytes: usize,
 }
 
 impl Mono {
@@ -267,13 +270,14 @@ impl Mono {
             channels: 0,
             max_channels: limits.max_channels,
             max_duration_s: limits.max_duration_s,
+            budget_bytes: DECODE_BUDGET_BYTES,
         }
     }
 
     /// Samples allowed at the current rate.
     fn cap(&self) -> usize {
         let by_duration = self.max_duration_s * self.sample_rate as f64;
-        (by_duration as usize).min(DECODE_BUDGET_BYTES / std::mem::size_of::<f32>())
+        (by_duration as usize).min(self.budget_bytes / std::mem::size_of::<f32>())
     }
 
     /// Make room for `extra` more samples, or refuse them as too long. Growth

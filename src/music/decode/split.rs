@@ -10,8 +10,9 @@
 //! tenth of a second that both decoded must agree bit for bit, or the halves are thrown
 //! away and the file is decoded in one pass. So are they on anything unusual: a damaged
 //! packet, a failed seek, a stream that ends before its declared middle, a change of rate
-//! or channels, the memory budget. The one-pass decode then reports what it finds, as it
-//! always did. Other codecs (AAC keeps state far longer: its halves differ for seconds
+//! or channels, a half that outgrows a quarter of the memory budget (so the halves and the
+//! joined samples never hold more than the budget at once). The one-pass decode then
+//! reports what it finds, as it always did. Other codecs (AAC keeps state far longer: its halves differ for seconds
 //! after a seek; FLAC and PCM decode an order of magnitude faster) take the one pass.
 
 use symphonia::core::audio::SampleBuffer;
@@ -19,12 +20,15 @@ use symphonia::core::codecs::{self, DecoderOptions};
 use symphonia::core::errors::Error as SymError;
 use symphonia::core::formats::{FormatReader, SeekMode, SeekTo, Track};
 
-use super::{open, Limits, Mono};
+use super::{open, Limits, Mono, DECODE_BUDGET_BYTES};
 
 /// Shorter streams are decoded in one pass: the second reader's set-up would eat the gain.
 pub const MIN_SPLIT_S: f64 = 60.0;
 /// The second half's decoder starts this long before the middle.
 const WARM_UP_S: f64 = 0.25;
+/// Each half may take this share of the decode budget: the two halves and the joined
+/// samples together then stay within it (a longer stream takes the one pass).
+const HALF_BUDGET_SHARE: usize = 4;
 /// Samples after the middle both halves must decode and agree on bit for bit (the first
 /// half decodes twice this past the middle: the second half's first packet there may
 /// start up to a packet after it).
@@ -109,6 +113,7 @@ fn decode_half(
         mono: Mono::new(limits),
         packets: Vec::new(),
     };
+    half.mono.budget_bytes = DECODE_BUDGET_BYTES / HALF_BUDGET_SHARE;
     let mut sbuf: Option<SampleBuffer<f32>> = None;
     loop {
         limits.cancel.check().ok()?;
@@ -160,8 +165,14 @@ fn join(mut first: Half, second: Half, mid: u64, overlap: usize) -> Option<Mono>
     if !same {
         return None;
     }
+    // The whole stream within the one pass's budget; the halves took a quarter each,
+    // so with the joined samples at most the budget is held at once.
     first.mono.samples.truncate(a0);
-    first.mono.reserve(b.len()).ok()?;
+    first.mono.budget_bytes = DECODE_BUDGET_BYTES;
+    if a0 + b.len() > first.mono.cap() {
+        return None;
+    }
+    first.mono.samples.reserve_exact(b.len());
     first.mono.samples.extend_from_slice(b);
     Some(first.mono)
 }
@@ -231,6 +242,19 @@ mod tests {
         assert!(decode(cut, &limits, 0.0).is_none());
         let err = decode_checked(cut, &limits, Some(0.0)).unwrap_err();
         assert!(matches!(err, MusicError::Truncated { .. }), "{err:?}");
+    }
+
+    #[test]
+    fn a_stream_over_the_duration_limit_is_refused_as_in_one_pass() {
+        // 12 s against a limit of 8 s: each half (6 s) fits, the whole does not.
+        let limits = Limits {
+            max_duration_s: 8.0,
+            ..Limits::default()
+        };
+        let bytes = fixture("race1_12s.ogg");
+        assert!(decode(&bytes, &limits, 0.0).is_none());
+        let err = decode_checked(&bytes, &limits, Some(0.0)).unwrap_err();
+        assert!(matches!(err, MusicError::TooLong { .. }), "{err:?}");
     }
 
     #[test]
