@@ -70,14 +70,8 @@ fn bandai_mapping() -> BTreeMap<String, String> {
 
 /// The library dance put on `rig` frame by frame, as it is (no accents of the rig's).
 fn retargeted(rig: &Rig) -> Clip {
-    let (figure, dance) = source_dance();
-    let roles = dancegraph::rig::retarget::library_roles(&figure.skeleton).unwrap();
-    let (f, out, _) = dancegraph::rig::retarget(&figure, &roles, &dance, rig).unwrap();
-    Clip {
-        skeleton: f.skeleton,
-        frame_time: 1.0 / dance.fps,
-        values: out.values,
-    }
+    let (clip, report) = source();
+    retargeted_clip(clip, report, rig)
 }
 
 fn world(clip: &Clip) -> Vec<Vec<DVec3>> {
@@ -141,15 +135,7 @@ fn library_dances() -> &'static [(Clip, serde_json::Value)] {
 
 /// `clip` (a dance on the library skeleton) put on `rig` frame by frame.
 fn retargeted_clip(clip: &Clip, report: &serde_json::Value, rig: &Rig) -> Clip {
-    let figure = Figure::library(common::bundled_library());
-    let dance = Dance {
-        fps: clip.fps(),
-        channel_count: clip.channel_count(),
-        values: clip.values.clone(),
-        seams_s: seams(report),
-        placements: vec![],
-        warp: Default::default(),
-    };
+    let (figure, dance) = as_dance(clip, report);
     let roles = dancegraph::rig::retarget::library_roles(&figure.skeleton).unwrap();
     let (f, out, _) = dancegraph::rig::retarget(&figure, &roles, &dance, rig).unwrap();
     Clip {
@@ -398,6 +384,11 @@ fn the_bandai_rig_needs_a_mapping_and_then_keeps_contacts_and_beats() {
 /// The bundled dance as a `Dance` on the library skeleton.
 fn source_dance() -> (Figure, Dance) {
     let (clip, report) = source();
+    as_dance(clip, report)
+}
+
+/// A dance written on the library skeleton, read back as a `Dance`.
+fn as_dance(clip: &Clip, report: &serde_json::Value) -> (Figure, Dance) {
     let figure = Figure::library(common::bundled_library());
     let dance = Dance {
         fps: clip.fps(),

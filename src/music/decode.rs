@@ -76,16 +76,17 @@ fn decode_checked(
             other => MusicError::DecodeFailed(other.to_string()),
         })?;
     // A long Vorbis or MP3 stream decodes as two halves on two cores when it can
-    // (`split`); otherwise, and on anything unusual, in one pass.
-    let split_from = split_from_s.filter(|&s| split::middle(&track, s).is_some());
-    if let Some(min_s) = split_from {
-        if let Some(mono) = split::decode(bytes, limits, min_s) {
+    // (`split`, which reads the first half with this reader); otherwise, and on anything
+    // unusual, in one pass from a fresh reader.
+    if let Some(mid) = split_from_s.and_then(|s| split::middle(&track, s)) {
+        if let Some(mono) = split::decode(bytes, format, &track, mid, limits) {
             let end = End {
                 cut_short: ogg_cut_short(bytes),
                 ..End::default()
             };
             return finish(mono, declared_s, end);
         }
+        format = open(bytes)?.0;
     }
     let mut mono = Mono::new(limits);
     let mut end = decode_packets(

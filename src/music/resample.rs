@@ -48,7 +48,7 @@ fn resample_split_from(
     // Chunks until the delayed output is flushed: whole ones, then zero-padded ones.
     let chunks = (expected + delay).div_ceil(chunk_out);
     let halves = if chunks >= min_chunks.max(2 * WARM_UP_CHUNKS + 2) {
-        split(input, from, to, chunks)?
+        split(input, from, to, chunks, chunk_out)?
     } else {
         None
     };
@@ -97,14 +97,19 @@ fn run(
 /// Each chunk's output depends only on the resampler's state, which after a warm-up is
 /// the one-pass state; the middle chunk, which both compute, must agree bit for bit, or
 /// `None` (the caller resamples in one pass).
-fn split(input: &[f32], from: u32, to: u32, chunks: usize) -> Result<Option<Vec<f32>>, MusicError> {
+fn split(
+    input: &[f32],
+    from: u32,
+    to: u32,
+    chunks: usize,
+    chunk_out: usize,
+) -> Result<Option<Vec<f32>>, MusicError> {
     let m = chunks / 2;
     let (first, second) = rayon::join(
         || run(resampler(from, to)?, input, 0, m + 1),
         || run(resampler(from, to)?, input, m - WARM_UP_CHUNKS, chunks),
     );
     let (mut first, second) = (first?, second?);
-    let chunk_out = resampler(from, to)?.output_frames_next();
     let at = m * chunk_out;
     let from_second = WARM_UP_CHUNKS * chunk_out;
     let agree = first[at..]

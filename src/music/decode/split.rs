@@ -68,19 +68,24 @@ pub fn middle(track: &Track, min_s: f64) -> Option<u64> {
     (frames as f64 / rate as f64 >= min_s && frames >= 2).then_some(frames / 2)
 }
 
-/// The whole stream's mono samples, decoded in two halves, or `None` to decode it in one
-/// pass (see the module's comment); streams shorter than `min_s` seconds are declined.
-pub fn decode(bytes: &[u8], limits: &Limits, min_s: f64) -> Option<Mono> {
-    let (first_reader, track) = open(bytes).ok()?;
-    let mid = middle(&track, min_s)?;
+/// The whole stream's mono samples, decoded in two halves around `mid` (from
+/// [`middle`]), the first read with `first_reader`; or `None` to decode it in one pass
+/// (see the module's comment).
+pub fn decode(
+    bytes: &[u8],
+    first_reader: Box<dyn FormatReader>,
+    track: &Track,
+    mid: u64,
+    limits: &Limits,
+) -> Option<Mono> {
     let rate = track.codec_params.sample_rate? as f64;
     let warm = (WARM_UP_S * rate) as u64;
     let overlap = (OVERLAP_S * rate) as u64;
     let (first, second) = rayon::join(
-        || decode_half(first_reader, &track, None, Some(mid + 2 * overlap), limits),
+        || decode_half(first_reader, track, None, Some(mid + 2 * overlap), limits),
         || {
             let (reader, _) = open(bytes).ok()?;
-            decode_half(reader, &track, Some(mid.saturating_sub(warm)), None, limits)
+            decode_half(reader, track, Some(mid.saturating_sub(warm)), None, limits)
         },
     );
     join(first?, second?, mid, overlap as usize)
@@ -188,6 +193,13 @@ mod tests {
         std::fs::read(dir.join(name)).unwrap()
     }
 
+    /// [`decode`] of a stream of at least `min_s` seconds, `None` when it is declined.
+    fn halves(bytes: &[u8], limits: &Limits, min_s: f64) -> Option<Mono> {
+        let (reader, track) = open(bytes).ok()?;
+        let mid = middle(&track, min_s)?;
+        decode(bytes, reader, &track, mid, limits)
+    }
+
     fn same_bits(a: &[f32], b: &[f32]) -> bool {
         a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
     }
@@ -204,7 +216,7 @@ mod tests {
         ] {
             let bytes = fixture(name);
             assert!(
-                decode(&bytes, &limits, 0.0).is_some(),
+                halves(&bytes, &limits, 0.0).is_some(),
                 "{name}: halves joined"
             );
             let one = decode_checked(&bytes, &limits, None).unwrap();
@@ -231,7 +243,7 @@ mod tests {
         let mp3 = fixture("race1_12s.mp3");
         let cut = &mp3[..mp3.len() * 4 / 5];
         assert!(middle(&open(cut).unwrap().1, 0.0).is_some());
-        assert!(decode(cut, &limits, 0.0).is_some());
+        assert!(halves(cut, &limits, 0.0).is_some());
         let one = decode_checked(cut, &limits, None).unwrap();
         let two = decode_checked(cut, &limits, Some(0.0)).unwrap();
         assert!(one.truncated && two.truncated);
@@ -239,7 +251,7 @@ mod tests {
         // Cut before its middle, the second half finds nothing to decode: one pass,
         // which refuses a file with less than half of its declared length.
         let cut = &mp3[..mp3.len() * 3 / 10];
-        assert!(decode(cut, &limits, 0.0).is_none());
+        assert!(halves(cut, &limits, 0.0).is_none());
         let err = decode_checked(cut, &limits, Some(0.0)).unwrap_err();
         assert!(matches!(err, MusicError::Truncated { .. }), "{err:?}");
     }
@@ -252,7 +264,7 @@ mod tests {
             ..Limits::default()
         };
         let bytes = fixture("race1_12s.ogg");
-        assert!(decode(&bytes, &limits, 0.0).is_none());
+        assert!(halves(&bytes, &limits, 0.0).is_none());
         let err = decode_checked(&bytes, &limits, Some(0.0)).unwrap_err();
         assert!(matches!(err, MusicError::TooLong { .. }), "{err:?}");
     }
