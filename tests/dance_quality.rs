@@ -521,6 +521,59 @@ fn rotation_flips_are_repaired_on_their_limb() {
     }
 }
 
+/// A thigh that flips to the other solve for good (a step: the knee jumps by 24–33 cm round
+/// the hip–ankle line in one 120 fps frame while the ankle goes on) is spread round that
+/// line at ingest, and a limb repaired on its own does not take on its parent's twitch
+/// (05_19 turns the pelvis by 9° in one frame inside a thigh flip): in the stored clip the
+/// joint moves, from frame to frame within 0.2 s of the spot, no faster than 1.5× the
+/// captured motion around it (the source's largest frame-to-frame move there, leaving out
+/// the jump itself). Spread over two frames only, or curved against the pelvis, the stored
+/// knee and ankle moved 17–21 cm in a frame, 2.3–3.8× that.
+#[test]
+fn thigh_steps_are_spread_and_limb_repairs_follow_the_world() {
+    let lib = library();
+    for (name, joint, frame) in [
+        ("05_05", "RightLeg", 874),
+        ("05_17", "RightLeg", 703),
+        ("05_18", "RightLeg", 1458),
+        ("05_19", "RightFoot", 420),
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("data/motions/cmu/{name}.bvh.gz"));
+        let raw = motion::load_file(&path).unwrap();
+        let clip = lib.clips.iter().find(|c| c.name == name).unwrap();
+        let stored = Clip {
+            skeleton: lib.skeleton.clone(),
+            frame_time: 1.0 / clip.fps,
+            values: clip.values.clone(),
+        };
+        let j = lib.skeleton.joint_index(joint).unwrap();
+        let unit = |c: &Clip| dancegraph::motion::units::unit_m(c).unwrap().unit_m;
+        // Frame-to-frame moves of the joint relative to the root, in metres.
+        let moves = |c: &Clip| {
+            let p = fk::clip_positions_m(c, unit(c));
+            (frame - 24..frame + 24)
+                .map(|f| ((p[f + 1][j] - p[f + 1][0]) - (p[f][j] - p[f][0])).length())
+                .collect::<Vec<f64>>()
+        };
+        let captured = moves(&raw);
+        let jump = (0..captured.len())
+            .max_by(|&a, &b| captured[a].total_cmp(&captured[b]))
+            .unwrap();
+        let around = (0..captured.len())
+            .filter(|i| i.abs_diff(jump) > 1)
+            .map(|i| captured[i])
+            .fold(0.0, f64::max);
+        let repaired = moves(&stored).into_iter().fold(0.0, f64::max);
+        assert!(
+            repaired <= 1.5 * around,
+            "{name} {joint}: {repaired:.3} m in a frame against {around:.3} m captured around \
+             (the jump: {:.3} m)",
+            captured[jump]
+        );
+    }
+}
+
 /// The largest summed root-relative joint jerk (third differences at the clip's own frame
 /// rate) within `from_s..to_s` over its 95th percentile in the whole clip.
 fn own_rate_jerk_ratio(clip: &Clip, unit_m: f64, from_s: f64, to_s: f64) -> f64 {

@@ -83,6 +83,23 @@ impl FkPlan {
         (t, q)
     }
 
+    /// World rotation of joint `j` in `frame`: its ancestors' local rotations and its own,
+    /// root first (`R_j = R_parent·L_j`).
+    pub fn world_rotation(&self, frame: &[f64], j: usize) -> DQuat {
+        let mut chain = vec![j];
+        while let Some(p) = self.parents[*chain.last().expect("not empty")] {
+            chain.push(p);
+        }
+        chain
+            .iter()
+            .rev()
+            .fold(DQuat::IDENTITY, |q, &k| q * self.local(frame, k).1)
+    }
+
+    pub fn parent(&self, j: usize) -> Option<usize> {
+        self.parents[j]
+    }
+
     /// World positions and rotations of all joints; the output vectors are cleared first.
     pub fn pose(&self, frame: &[f64], pos: &mut Vec<DVec3>, rot: &mut Vec<DQuat>) {
         pos.clear();

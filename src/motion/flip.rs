@@ -22,8 +22,9 @@
 //! body turned and the position detector, which sees that, is left to repair it): the frames between the flip and
 //! its return, and `glitch::MARGIN_S` on either side, get `glitch::repair`'s quintic Hermite
 //! curve from the good frames beyond; the rest of the body keeps its captured motion. A flip
-//! without a return is a step that stays: only its frame is replaced, since a curve from one
-//! solution to the other would swing the limb round.
+//! without a return is a step that stays: a curve from one solution to the other would swing
+//! the limb round, so `motion::pole` spreads it where the limb's end stays put (the knee turned
+//! round the hip–ankle line), and elsewhere only its frame is replaced.
 
 use glam::DQuat;
 use serde::{Deserialize, Serialize};
@@ -53,6 +54,8 @@ pub struct LimbStretch {
     pub start: usize,
     pub end: usize,
     pub degrees: f64,
+    /// A flip without a return (a step that stays): `start == end`, its frame.
+    pub step: bool,
 }
 
 /// One flip: the frame it lands on (the first frame after the turn), its limb and its size.
@@ -212,7 +215,8 @@ fn stretches(
             k -= 1;
         }
         let degrees = turns[i..=k].iter().fold(0.0f64, |m, t| m.max(t.degrees));
-        let (start, end) = if k > i {
+        let step = k == i;
+        let (start, end) = if !step {
             // Widened by the margin as a detected glitch is: the frames next to a flip are
             // often shaken too (CMU 60_08 turns 20–26° a frame at 60 fps around its flips).
             // The return lands on frame `turns[k].frame`.
@@ -223,7 +227,8 @@ fn stretches(
         } else {
             // A step that stays: the limb holds the other solution from here on, and a
             // curve from one to the other would swing it round (a thigh turning 180° with
-            // the knee bent sweeps the foot through a cone). Only the frame of the step is
+            // the knee bent sweeps the foot through a cone). `motion::pole` spreads it
+            // where the limb's end stays put; elsewhere only the frame of the step is
             // replaced, so the jump is spread over two frames.
             (turns[i].frame, turns[i].frame)
         };
@@ -232,6 +237,7 @@ fn stretches(
             start,
             end,
             degrees,
+            step,
         });
         i = k + 1;
     }
@@ -267,6 +273,7 @@ fn nest(clip: &Clip, mut s: Vec<LimbStretch>) -> Vec<LimbStretch> {
                         start: x.start.min(y.start),
                         end: x.end.max(y.end),
                         degrees: x.degrees.max(y.degrees),
+                        step: false,
                     };
                     s[a] = joined;
                     s.remove(b);
@@ -377,6 +384,45 @@ mod tests {
     }
 
     #[test]
+    fn a_limb_repair_turns_the_limb_in_the_world_past_a_twitching_parent() {
+        // Over the flip the pelvis twitches by 9° and the captured thigh turns back to keep
+        // the leg where it was (as CMU 05_19 does at frame 422): the repaired leg must not
+        // take the twitch on.
+        let mut clip = chain(0.0, &[100, 101, 102]);
+        let cc = clip.channel_count();
+        for f in 99..=103 {
+            clip.values[f * cc + 3] += 9.0; // the root's Zrotation
+            clip.values[f * cc + 6] -= 9.0; // the thigh's Zrotation
+        }
+        let s = find(&clip, &[true, true, true], 0).remove(0);
+        let mask = limb_mask(&clip, s.limb);
+        crate::motion::glitch::repair_joints(
+            &mut clip,
+            s.start,
+            s.end,
+            &[(s.start, s.end)],
+            Some(&mask),
+        );
+        let plan = FkPlan::new(&clip.skeleton);
+        // The foot seen from the hip (the hip itself moves with the pelvis, which the repair
+        // keeps as captured).
+        let foot = |c: &Clip, f: usize| {
+            let p = plan.pose_points(c.frame(f), 1.0, &mut Vec::new());
+            p[3] - p[1]
+        };
+        let clean = chain(0.0, &[]);
+        let jolt = |c: &Clip| {
+            (80..=120)
+                .map(|f| (foot(c, f + 1) - 2.0 * foot(c, f) + foot(c, f - 1)).length())
+                .fold(0.0, f64::max)
+        };
+        // The foot's largest second difference stays within a few times the clean swing's
+        // (a curve relative to the twitching pelvis gives ~0.3 units, the twitch's sweep).
+        let (got, swing) = (jolt(&clip), jolt(&clean));
+        assert!(got < 3.0 * swing + 1e-3, "{got} vs {swing}");
+    }
+
+    #[test]
     fn nested_limbs_are_repaired_as_the_outer_one() {
         let clip = chain(0.0, &[]);
         let s = |limb, start, end| LimbStretch {
@@ -384,6 +430,7 @@ mod tests {
             start,
             end,
             degrees: 100.0,
+            step: false,
         };
         let out = nest(&clip, vec![s(2, 50, 53), s(1, 52, 60), s(2, 90, 91)]);
         assert_eq!(

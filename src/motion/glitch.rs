@@ -13,7 +13,7 @@
 //! as rotation vectors) from the last good frame before it to the first good one after, with
 //! the velocities of the good frames (`repair`).
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::fk::FkPlan;
@@ -131,7 +131,8 @@ pub fn repair(clip: &mut Clip, start: usize, end: usize, skip: &[(usize, usize)]
 }
 
 /// `repair` of the joints `only` marks (every joint when `None`); the others keep their
-/// channel values.
+/// channel values, and the top joint of the marked limb is curved against a steady
+/// reference in the world rather than against its parent (`Basis`).
 pub fn repair_joints(
     clip: &mut Clip,
     start: usize,
@@ -188,28 +189,38 @@ pub fn repair_joints(
         .collect();
     let h = (b - a).max(1) as f64;
     let joints = clip.skeleton.joints.len();
+    let values = &clip.values;
+    let bases: Vec<Basis> = (0..joints)
+        .map(|j| match clip.skeleton.joints[j].parent {
+            Some(p) if only.is_some() && !keep(j) && keep(p) => {
+                Basis::steady(&plan, (a..=b).map(|f| frame(values, f)), p)
+            }
+            _ => Basis::Parent,
+        })
+        .collect();
     // Per joint: both ends as (value, velocity, acceleration) of the translation and of the
     // rotation vector relative to the rotation at `a` (small across a short gap).
     let ends: Vec<[End; 4]> = (0..joints)
         .map(|j| {
-            let qa = plan.local(&before[0], j).1;
+            let turn = |v: &[f64], x: f64| bases[j].rotation(&plan, v, j, x / h);
+            let qa = turn(&before[0], 0.0);
             let rel = |q: glam::DQuat| {
                 let d = qa.inverse() * q;
                 let d = if d.w < 0.0 { -d } else { d };
                 d.to_scaled_axis()
             };
-            let side = |frames: &[Vec<f64>], fit: &EndFit| {
+            let side = |frames: &[Vec<f64>], xs: &[f64], fit: &EndFit| {
                 let (t, r): (Vec<DVec3>, Vec<DVec3>) = frames
                     .iter()
-                    .map(|f| {
-                        let (t, q) = plan.local(f, j);
-                        (t, rel(q))
-                    })
+                    .zip(xs)
+                    .map(|(f, &x)| (plan.local(f, j).0, rel(turn(f, x))))
                     .unzip();
                 (fit.end(&t), fit.end(&r))
             };
-            let (ta, ra) = side(&before, &fit_a);
-            let (tb, rb) = side(&after, &fit_b);
+            let before_x: Vec<f64> = xa.iter().map(|x| -x).collect();
+            let after_x: Vec<f64> = xb.iter().map(|x| h + x).collect();
+            let (ta, ra) = side(&before, &before_x, &fit_a);
+            let (tb, rb) = side(&after, &after_x, &fit_b);
             [ta.backward(), tb, ra.backward(), rb]
         })
         .collect();
@@ -222,11 +233,100 @@ pub fn repair_joints(
             }
             let [ta, tb, ra, rb] = &ends[j];
             let t = w.curve(ta, tb, h);
-            let q = plan.local(&before[0], j).1 * glam::DQuat::from_scaled_axis(w.curve(ra, rb, h));
+            let base = &bases[j];
+            let q = base.rotation(&plan, &before[0], j, 0.0)
+                * glam::DQuat::from_scaled_axis(w.curve(ra, rb, h));
+            let q = base.local(&plan, &out, (f - a) as f64 / h, q);
             let range = starts[j]..starts[j] + joint.channels.len();
             write_local(&joint.channels, t, q, &mut out[range]);
         }
         clip.values[f * cc..(f + 1) * cc].copy_from_slice(&out);
+    }
+}
+
+/// What a repaired joint's rotation is measured against for its curve.
+///
+/// Every joint of a whole-body repair, and every joint below the top of a limb repaired on
+/// its own, against its parent, which is on a curve too. The top joint of such a limb
+/// (whose parent keeps its captured motion) against a reference that turns at a steady
+/// rate from the parent's world rotation at the gap's start to that at its end: where the
+/// parent twitches with the glitch (CMU 05_19 turns the pelvis by 9° in one 120 fps frame
+/// where the thigh flips, and the captured thigh turned back to keep the leg in place) a
+/// curve relative to the parent would carry the twitch out to the foot; against the
+/// steady reference the limb goes smoothly through the gap in the world. A parent that
+/// turns by more than `MAX_STEADY_TURN` over the gap (a fast spin) keeps the curve
+/// relative to itself: the reference would be ambiguous.
+enum Basis {
+    Parent,
+    Steady {
+        parent: usize,
+        /// The parent's world rotation at the gap's start.
+        start: DQuat,
+        /// Its turn over the gap, as a rotation vector.
+        turn: DVec3,
+    },
+}
+
+/// The largest turn of a limb's parent over a repaired gap for the limb's curve to follow
+/// a steady reference (radians, summed frame to frame).
+const MAX_STEADY_TURN: f64 = 2.6;
+
+impl Basis {
+    /// The reference for a limb's top joint whose kept parent is `parent`, from the gap's
+    /// frames (its two good ends included).
+    fn steady(plan: &FkPlan, gap: impl Iterator<Item = Vec<f64>>, parent: usize) -> Basis {
+        let turns: Vec<DQuat> = gap.map(|v| plan.world_rotation(&v, parent)).collect();
+        let (Some(&start), Some(&end)) = (turns.first(), turns.last()) else {
+            return Basis::Parent;
+        };
+        let path: f64 = turns.windows(2).map(|w| w[0].angle_between(w[1])).sum();
+        if path >= MAX_STEADY_TURN {
+            return Basis::Parent;
+        }
+        let d = start.inverse() * end;
+        let d = if d.w < 0.0 { -d } else { d };
+        Basis::Steady {
+            parent,
+            start,
+            turn: d.to_scaled_axis(),
+        }
+    }
+
+    /// The reference at `x` (0 at the gap's start, 1 at its end, beyond for the ends' fits).
+    fn reference(start: DQuat, turn: DVec3, x: f64) -> DQuat {
+        start * DQuat::from_scaled_axis(turn * x)
+    }
+
+    /// Joint `j`'s rotation in frame `values` (at `x`), measured against this basis.
+    fn rotation(&self, plan: &FkPlan, values: &[f64], j: usize, x: f64) -> DQuat {
+        let local = plan.local(values, j).1;
+        match *self {
+            Basis::Parent => local,
+            Basis::Steady {
+                parent,
+                start,
+                turn,
+            } => {
+                Self::reference(start, turn, x).inverse()
+                    * plan.world_rotation(values, parent)
+                    * local
+            }
+        }
+    }
+
+    /// Back from this basis to the joint's local rotation in frame `values` (at `x`),
+    /// whose parent is as captured.
+    fn local(&self, plan: &FkPlan, values: &[f64], x: f64, q: DQuat) -> DQuat {
+        match *self {
+            Basis::Parent => q,
+            Basis::Steady {
+                parent,
+                start,
+                turn,
+            } => {
+                plan.world_rotation(values, parent).inverse() * Self::reference(start, turn, x) * q
+            }
+        }
     }
 }
 
@@ -466,8 +566,20 @@ fn repair_flips(
     if stretches.is_empty() {
         return Vec::new();
     }
+    // Steps first, where `motion::pole` can spread them: the curves of the other
+    // stretches then fit their ends on the spread motion.
+    let stretches: Vec<flip::LimbStretch> = stretches
+        .into_iter()
+        .map(|s| match s.step {
+            true => match super::pole::spread(clip, s.limb, s.start) {
+                Some((start, end)) => flip::LimbStretch { start, end, ..s },
+                None => s,
+            },
+            false => s,
+        })
+        .collect();
     let spans: Vec<(usize, usize)> = stretches.iter().map(|s| (s.start, s.end)).collect();
-    for s in &stretches {
+    for s in stretches.iter().filter(|s| !s.step || s.start == s.end) {
         let mask = flip::limb_mask(clip, s.limb);
         repair_joints(clip, s.start, s.end, &spans, Some(&mask));
     }

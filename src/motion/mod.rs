@@ -18,6 +18,7 @@ pub mod fk;
 pub mod flip;
 pub mod footlock;
 pub mod glitch;
+pub mod pole;
 pub mod retarget;
 pub mod rotation;
 pub mod stored;
