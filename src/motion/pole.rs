@@ -101,8 +101,11 @@ pub fn spread(clip: &mut Clip, top: usize, s: usize) -> Option<(usize, usize)> {
         let g = 1.0 - super::ease::blend_weight((f + 1 - first) as f64 / span);
         let share = if f < s { g } else { g - 1.0 };
         let q = pose(&clip.values, f);
-        let axis = (q.ankle - q.hip).normalize_or_zero();
-        let r = DQuat::from_axis_angle(axis, delta * share);
+        // A limb folded onto its top joint has no line to turn about: left as it is.
+        let r = match (q.ankle - q.hip).try_normalize() {
+            Some(axis) => DQuat::from_axis_angle(axis, delta * share),
+            None => DQuat::IDENTITY,
+        };
         let frame = &clip.values[f * cc..(f + 1) * cc];
         let w_parent = plan.world_rotation(frame, parent);
         let w_top = w_parent * plan.local(frame, top).1;
