@@ -45,6 +45,10 @@ pub struct Flip {
     pub joint: String,
     /// The largest frame-to-frame turn of a joint in the stretch, degrees.
     pub degrees: f64,
+    /// A step (a flip without a return) spread round the line from the limb's top joint to
+    /// its end (`motion::pole`); the repair's frames are the spread's.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub spread: bool,
 }
 
 /// One stretch of one limb to replace: frames `start..=end` of the joints below `limb`.

@@ -599,6 +599,7 @@ fn repair_flips(
                 flip: Some(flip::Flip {
                     joint: clip.skeleton.joints[s.limb].name.clone(),
                     degrees: s.degrees,
+                    spread: s.step && s.start < s.end,
                 }),
             }
         })

@@ -274,6 +274,20 @@ mod tests {
     }
 
     #[test]
+    fn the_repair_of_a_clip_reports_its_step_as_spread() {
+        let mut clip = leg(120);
+        let points = crate::motion::fk::clip_points_m(&clip, 1.0);
+        let found = crate::motion::glitch::repair_clip(&mut clip, &points, 0, &[], 1.0, &[2, 3, 4]);
+        let steps: Vec<_> = found.iter().filter(|r| r.flip.is_some()).collect();
+        assert_eq!(steps.len(), 1, "{found:?}");
+        assert_eq!((steps[0].start, steps[0].end), (102, 137));
+        let flip = steps[0].flip.as_ref().unwrap();
+        assert!(flip.spread && flip.joint == "Thigh", "{flip:?}");
+        // The spread leaves nothing for the position detector: the knee no longer jumps.
+        assert_eq!(found.len(), 1, "{found:?}");
+    }
+
+    #[test]
     fn a_step_that_moves_the_limbs_end_is_not_spread() {
         let mut clip = leg(120);
         let cc = clip.channel_count();
