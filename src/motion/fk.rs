@@ -84,20 +84,13 @@ impl FkPlan {
     }
 
     /// World rotation of joint `j` in `frame`: its ancestors' local rotations and its own,
-    /// root first (`R_j = R_parent·L_j`).
+    /// root first (`R_j = R_parent·L_j`, as `pose` composes them).
     pub fn world_rotation(&self, frame: &[f64], j: usize) -> DQuat {
-        let mut chain = vec![j];
-        while let Some(p) = self.parents[*chain.last().expect("not empty")] {
-            chain.push(p);
+        let local = self.local(frame, j).1;
+        match self.parents[j] {
+            Some(p) => self.world_rotation(frame, p) * local,
+            None => local,
         }
-        chain
-            .iter()
-            .rev()
-            .fold(DQuat::IDENTITY, |q, &k| q * self.local(frame, k).1)
-    }
-
-    pub fn parent(&self, j: usize) -> Option<usize> {
-        self.parents[j]
     }
 
     /// World positions and rotations of all joints; the output vectors are cleared first.

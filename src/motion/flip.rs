@@ -332,6 +332,20 @@ mod tests {
         parse_bvh(s.as_bytes()).unwrap()
     }
 
+    /// Find the chain's flips and repair the first on its limb, as ingest does.
+    fn repair_first(clip: &mut Clip) -> LimbStretch {
+        let s = find(clip, &[true, true, true], 0).remove(0);
+        let mask = limb_mask(clip, s.limb);
+        crate::motion::glitch::repair_joints(
+            clip,
+            s.start,
+            s.end,
+            &[(s.start, s.end)],
+            Some(&mask),
+        );
+        s
+    }
+
     #[test]
     fn a_flip_and_its_return_are_one_stretch_of_the_limb() {
         let clip = chain(0.0, &[100, 101, 102]);
@@ -367,16 +381,7 @@ mod tests {
     fn a_repair_on_a_limb_leaves_the_rest_of_the_body_as_captured() {
         let mut clip = chain(1080.0, &[100, 101, 102]);
         let before = clip.clone();
-        let found = find(&clip, &[true, true, true], 0);
-        let s = &found[0];
-        let mask = limb_mask(&clip, s.limb);
-        crate::motion::glitch::repair_joints(
-            &mut clip,
-            s.start,
-            s.end,
-            &[(s.start, s.end)],
-            Some(&mask),
-        );
+        let s = repair_first(&mut clip);
         let cc = clip.channel_count();
         for f in s.start..=s.end {
             let (new, old) = (&clip.values[f * cc..][..cc], &before.values[f * cc..][..cc]);
@@ -398,15 +403,7 @@ mod tests {
             clip.values[f * cc + 3] += 9.0; // the root's Zrotation
             clip.values[f * cc + 6] -= 9.0; // the thigh's Zrotation
         }
-        let s = find(&clip, &[true, true, true], 0).remove(0);
-        let mask = limb_mask(&clip, s.limb);
-        crate::motion::glitch::repair_joints(
-            &mut clip,
-            s.start,
-            s.end,
-            &[(s.start, s.end)],
-            Some(&mask),
-        );
+        repair_first(&mut clip);
         let plan = FkPlan::new(&clip.skeleton);
         // The foot seen from the hip (the hip itself moves with the pelvis, which the repair
         // keeps as captured).

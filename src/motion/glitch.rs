@@ -200,11 +200,14 @@ pub fn repair_joints(
         .collect();
     // Per joint: both ends as (value, velocity, acceleration) of the translation and of the
     // rotation vector relative to the rotation at `a` (small across a short gap).
+    let at_a: Vec<DQuat> = (0..joints)
+        .map(|j| bases[j].rotation(&plan, &before[0], j, 0.0))
+        .collect();
     let ends: Vec<[End; 4]> = (0..joints)
         .map(|j| {
             let turn = |v: &[f64], x: f64| bases[j].rotation(&plan, v, j, x / h);
-            let qa = turn(&before[0], 0.0);
-            let rel = |q: glam::DQuat| {
+            let qa = at_a[j];
+            let rel = |q: DQuat| {
                 let d = qa.inverse() * q;
                 let d = if d.w < 0.0 { -d } else { d };
                 d.to_scaled_axis()
@@ -233,10 +236,8 @@ pub fn repair_joints(
             }
             let [ta, tb, ra, rb] = &ends[j];
             let t = w.curve(ta, tb, h);
-            let base = &bases[j];
-            let q = base.rotation(&plan, &before[0], j, 0.0)
-                * glam::DQuat::from_scaled_axis(w.curve(ra, rb, h));
-            let q = base.local(&plan, &out, (f - a) as f64 / h, q);
+            let q = at_a[j] * DQuat::from_scaled_axis(w.curve(ra, rb, h));
+            let q = bases[j].local(&plan, &out, (f - a) as f64 / h, q);
             let range = starts[j]..starts[j] + joint.channels.len();
             write_local(&joint.channels, t, q, &mut out[range]);
         }

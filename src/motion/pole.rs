@@ -73,6 +73,7 @@ pub fn spread(clip: &mut Clip, top: usize, s: usize) -> Option<(usize, usize)> {
             knee: pos[mid],
             ankle: a,
             foot: end.map(|e| rot[e]),
+            chain: [rot[parent], rot[top], rot[mid]],
         }
     };
     let around = [s - 2, s - 1, s, s + 1];
@@ -96,6 +97,7 @@ pub fn spread(clip: &mut Clip, top: usize, s: usize) -> Option<(usize, usize)> {
     let foot_delta = foot_turn(1) - 0.5 * (foot_turn(0) + foot_turn(2));
 
     let (first, last) = (s - m, s + m - 1);
+    let starts = clip.skeleton.channel_starts();
     let span = (2 * m + 1) as f64;
     for f in first..=last {
         let g = 1.0 - super::ease::blend_weight((f + 1 - first) as f64 / span);
@@ -107,11 +109,8 @@ pub fn spread(clip: &mut Clip, top: usize, s: usize) -> Option<(usize, usize)> {
             None => DQuat::IDENTITY,
         };
         let frame = &clip.values[f * cc..(f + 1) * cc];
-        let w_parent = plan.world_rotation(frame, parent);
-        let w_top = w_parent * plan.local(frame, top).1;
-        let w_mid = w_top * plan.local(frame, mid).1;
+        let [w_parent, w_top, w_mid] = q.chain;
         let mut out = frame.to_vec();
-        let starts = clip.skeleton.channel_starts();
         let mut put = |j: usize, q: DQuat| {
             let range = starts[j]..starts[j] + joints[j].channels.len();
             let t = plan.local(frame, j).0;
@@ -129,12 +128,14 @@ pub fn spread(clip: &mut Clip, top: usize, s: usize) -> Option<(usize, usize)> {
     Some((first, last))
 }
 
-/// The limb's three points and the end joint's world rotation in one frame.
+/// The limb's three points and the end joint's world rotation in one frame, with the world
+/// rotations of the top joint's parent, the top joint and the middle one.
 struct Pose {
     hip: DVec3,
     knee: DVec3,
     ankle: DVec3,
     foot: Option<DQuat>,
+    chain: [DQuat; 3],
 }
 
 impl Pose {
