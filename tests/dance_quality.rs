@@ -307,13 +307,13 @@ fn a_fast_song_is_danced_at_half_time_on_the_beat() {
     }
 }
 
-/// A slow song (60 BPM, where every window plays near the slowest speed the warp allows
+/// A slow song (71 BPM, where every window plays near the slowest speed the warp allows
 /// and so cannot be bent onto late beats) is danced on the beat by `matched`: it prefers
 /// windows whose accents sit on their beats (`graph::on_beat`) to the typical one offered.
 #[test]
 fn a_slow_song_is_danced_on_the_beat_with_windows_whose_accents_are_on_their_beats() {
-    let (bytes, m, y) = music("music/main_menu_60bpm.ogg");
-    assert!(m.tempo_bpm < 70.0, "{}", m.tempo_bpm);
+    let (bytes, m, y) = music("music/domina_30s.ogg");
+    assert!(m.tempo_bpm < 80.0, "{}", m.tempo_bpm);
     let lib = library();
     let (clip, report) = dance(&bytes, &GenerateOptions::default());
     let e = evaluate(&m, &y, &clip);

@@ -79,15 +79,40 @@ fn click_track_at_120_bpm() {
         }
     }
     let a = music::analyze_samples(&y).unwrap();
-    // The tempo is quantised to whole onset frames (117.5 or 123.0 BPM around 120).
+    // The beat period, 21.5 onset frames, falls between whole lags (117.5 and 123.0 BPM):
+    // the tempogram's peak refined between them is within 1 %.
     assert!(
-        (a.tempo_bpm - 120.0).abs() < 0.04 * 120.0,
+        (a.tempo_bpm - 120.0).abs() < 0.01 * 120.0,
         "{}",
         a.tempo_bpm
     );
     let expected: Vec<f64> = (0..24).map(|k| k as f64 * 0.5 + 0.25).collect();
     let f = f_measure(&a.beats_s, &expected);
     assert!(f > 0.9, "F = {f}, beats {:?}", a.beats_s);
+}
+
+/// A song at 140 BPM (madmom 139.5, Essentia 140.0 on this clip) whose beat period, 18.4
+/// onset frames, falls between two whole lags (18: 143.6 BPM, 19: 136.0): each of them
+/// holds only part of the tempogram's peak, and librosa's best whole lag is a slower
+/// level, 92.3 BPM (lag 28, two thirds of the tempo). The refined peak reads it at 140.
+#[test]
+fn a_fast_song_between_two_lags_is_read_at_its_tempo() {
+    let a = analyse("brokenlight_30s.ogg");
+    assert!(
+        (a.tempo_bpm - 139.8).abs() < 0.02 * 139.8,
+        "{} BPM",
+        a.tempo_bpm
+    );
+    let [before, after] = a.beats_continued;
+    let tracked = &a.beats_s[before..a.beats_s.len() - after];
+    let mut iv: Vec<f64> = tracked.windows(2).map(|w| w[1] - w[0]).collect();
+    iv.sort_by(f64::total_cmp);
+    let median = iv[iv.len() / 2];
+    assert!(
+        (60.0 / median - 139.8).abs() < 0.04 * 139.8,
+        "beats at {:.1} BPM",
+        60.0 / median
+    );
 }
 
 /// A fixed, dependency-free uniform noise in [0, 1) (xorshift), so synthetic tracks are

@@ -3,9 +3,11 @@
 
 const TIGHTNESS: f64 = 100.0;
 
-/// The beat period of `bpm` in whole onset frames (at least one), as the tracker uses it.
+/// The beat period of `bpm` in onset frames (at least one). Fractional: the tempo is
+/// estimated between whole lags (`tempo.rs`), and the tracker's transition cost is
+/// centred on it.
 pub fn period_frames(bpm: f64, frame_rate: f64) -> f64 {
-    (frame_rate * 60.0 / bpm).round().max(1.0)
+    (frame_rate * 60.0 / bpm).max(1.0)
 }
 
 /// Beat frames for an onset envelope and a tempo.
@@ -15,7 +17,8 @@ pub fn track(onset: &[f32], bpm: f64, frame_rate: f64) -> Vec<usize> {
         return Vec::new();
     }
     let period = period_frames(bpm, frame_rate);
-    let p = period as usize;
+    // Whole frames for the kernel's reach and the search window.
+    let p = period.round() as usize;
     // Normalise by the standard deviation, then smooth with a narrow Gaussian.
     let mean = onset.iter().map(|&v| v as f64).sum::<f64>() / n as f64;
     let var = onset

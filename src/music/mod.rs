@@ -256,7 +256,7 @@ pub fn track_beats(y: &[f32]) -> BeatTrack {
     let fr = onset_frame_rate();
     let env = onset::onset_envelopes(y, SAMPLE_RATE as f64);
     let est = tempo::estimate(&env.median, fr);
-    let period = beats::period_frames(est.bpm.max(1e-9), fr) as usize;
+    let period = beats::period_frames(est.bpm.max(1e-9), fr).round() as usize;
     let beat_envelope = beat_envelope(&env.median, &env.low, period);
     let beat_frames = if env.median.iter().any(|&v| v > 0.0) {
         beats::track(&beat_envelope, est.bpm, fr)
