@@ -69,7 +69,8 @@ pub fn estimate(onset: &[f32], frame_rate: f64) -> TempoEstimate {
         };
     }
     let tg: Vec<f64> = acc.iter().map(|a| a / count as f64).collect();
-    match best_peak(&tg, frame_rate) {
+    let overlap = window_overlap(&window);
+    match best_peak(&tg, &overlap, frame_rate) {
         Some(peak) => TempoEstimate {
             bpm: 60.0 * frame_rate / peak.lag,
             strength: peak.height,
@@ -88,21 +89,108 @@ struct Peak {
     height: f64,
 }
 
-/// The tempogram's peak that scores best under the tempo prior, each local maximum
-/// refined to a fractional lag by the parabola through it and its two neighbours.
+/// The tempo's peak: every local maximum of the tempogram refined to a fractional lag
+/// (the parabola through it and its two neighbours), then the *family* of the beat chosen
+/// by how well each peak's multiples are periods too, then the octave within the family by
+/// the prior.
 ///
-/// Why not librosa's best whole-frame lag: at 43 frames per second one frame of lag is
-/// 5–8 % of tempo above 130 BPM (lag 18 is 143.6 BPM, lag 19 is 136.0), so the peak of a
-/// song at 140 BPM falls between two lags and each holds only part of it. Such a tempo
-/// then loses to a slower metrical level whose peak happens to sit on a whole lag (a song
-/// at 140 read at 92, two thirds of it). The parabola restores the peak's height and
-/// places its lag between frames.
-fn best_peak(tg: &[f64], frame_rate: f64) -> Option<Peak> {
-    let peaks = (2..tg.len().saturating_sub(1))
+/// Why refine before choosing, not librosa's best whole-frame lag: at 43 frames per second
+/// one frame of lag is 5–8 % of tempo above 130 BPM (lag 18 is 143.6 BPM, lag 19 is 136.0),
+/// so the peak of a song at 140 BPM falls between two lags and each holds only part of it.
+/// Such a tempo then loses to a slower metrical level whose peak happens to sit on a whole
+/// lag (a song at 140 read at 92, two thirds of it).
+///
+/// Why the family: music that syncopates on sixteenths (3 + 3 + 2, common in electronic
+/// music) has autocorrelation peaks at 3 and 5 sixteenths as high as at the beat's 4, and
+/// one of those can win alone (a song at 140 read at 112, five sixteenths). But a beat
+/// period's multiples are periods of the music too, while five sixteenths' double (ten) is
+/// not: [`family_score`] averages the peak with the tempogram at 2 and 4 times its lag.
+/// That favours faster levels (all their multiples are periods), so the octave is then
+/// chosen as before, by [`score`], among the peaks at ½, 1 and 2 times the family's lag.
+fn best_peak(tg: &[f64], overlap: &[f64], frame_rate: f64) -> Option<Peak> {
+    let peaks: Vec<Peak> = (2..tg.len().saturating_sub(1))
         .filter(|&l| tg[l] > 0.0 && tg[l] >= tg[l - 1] && tg[l] >= tg[l + 1])
-        .map(|l| refine(tg[l - 1], tg[l], tg[l + 1], l));
-    // A tempogram without an interior maximum (a monotone one): the best whole lag.
-    best_scoring(peaks, frame_rate).or_else(|| best_whole_lag(tg, frame_rate))
+        .map(|l| refine(tg[l - 1], tg[l], tg[l + 1], l))
+        .filter(|p| in_range(p, frame_rate))
+        .collect();
+    let family = peaks
+        .iter()
+        .map(|p| {
+            let f = Peak {
+                lag: p.lag,
+                height: family_score(tg, overlap, p),
+            };
+            (score(&f, frame_rate), *p)
+        })
+        .reduce(|best, c| if c.0 > best.0 { c } else { best })
+        .map(|(_, p)| p);
+    let Some(family) = family else {
+        // A tempogram without an interior maximum (a monotone one): the best whole lag.
+        return best_whole_lag(tg, frame_rate);
+    };
+    let octaves = peaks.iter().copied().filter(|p| {
+        [0.5, 1.0, 2.0]
+            .iter()
+            .any(|m| (p.lag / (m * family.lag) - 1.0).abs() < OCTAVE_TOLERANCE)
+    });
+    best_scoring(octaves, frame_rate)
+}
+
+/// How far from ½, 1 or 2 times the family's lag a peak may lie to be one of its octaves.
+const OCTAVE_TOLERANCE: f64 = 0.06;
+/// The multiples of a candidate lag that [`family_score`] reads: half a bar and a bar of 4/4,
+/// and, in any metre, periods of the music when the lag is its beat.
+const FAMILY_MULTIPLES: [f64; 2] = [2.0, 4.0];
+
+/// Mean of the peak's height and the tempogram at 2 and 4 times its lag, each divided by
+/// the analysis window's own overlap at that lag: a windowed autocorrelation shrinks with
+/// lag by how little of the window still overlaps itself, which would otherwise count a
+/// slow candidate's far multiples as weak. Multiples beyond half the window (where the
+/// overlap is down to 1/6) count 0: too little overlaps there to read.
+fn family_score(tg: &[f64], overlap: &[f64], p: &Peak) -> f64 {
+    let at = |x: &[f64], lag: f64| {
+        let i = lag.floor() as usize;
+        let f = lag - i as f64;
+        (i + 1 < x.len()).then(|| (1.0 - f) * x[i] + f * x[i + 1])
+    };
+    let limit = overlap.len() as f64 / 2.0;
+    let unbiased = |lag: f64, height: f64| match at(overlap, lag) {
+        Some(w) if lag <= limit && w > 0.0 => height / w,
+        _ => 0.0,
+    };
+    let own = unbiased(p.lag, p.height);
+    let multiples: f64 = FAMILY_MULTIPLES
+        .iter()
+        .map(|k| at(tg, k * p.lag).map_or(0.0, |h| unbiased(k * p.lag, h)))
+        .sum();
+    (own + multiples) / (1 + FAMILY_MULTIPLES.len()) as f64
+}
+
+/// The window's autocorrelation over its energy, lag 0 to its length: what a periodic
+/// signal's normalised windowed autocorrelation is scaled by at each lag.
+fn window_overlap(window: &[f32]) -> Vec<f64> {
+    let energy: f64 = window.iter().map(|&w| (w as f64).powi(2)).sum();
+    (0..window.len())
+        .map(|l| {
+            window
+                .iter()
+                .zip(&window[l..])
+                .map(|(&a, &b)| a as f64 * b as f64)
+                .sum::<f64>()
+                / energy.max(1e-30)
+        })
+        .collect()
+}
+
+fn in_range(p: &Peak, frame_rate: f64) -> bool {
+    p.lag > 0.0 && 60.0 * frame_rate / p.lag < MAX_BPM
+}
+
+/// `ln(1 + 10⁶·height)` + the log-normal prior on the peak's tempo.
+fn score(p: &Peak, frame_rate: f64) -> f64 {
+    let bpm = 60.0 * frame_rate / p.lag;
+    let prior = -0.5 * ((bpm.log2() - START_BPM.log2()) / STD_OCTAVES).powi(2);
+    (1e6 * p.height.max(0.0)).ln_1p() + prior
 }
 
 /// librosa's choice: the best whole-frame lag under the prior.
@@ -114,16 +202,11 @@ fn best_whole_lag(tg: &[f64], frame_rate: f64) -> Option<Peak> {
     best_scoring(whole, frame_rate)
 }
 
-/// The candidate below `MAX_BPM` with the best `ln(1 + 10⁶·height)` + log-normal prior;
-/// the first of equals.
+/// The candidate below `MAX_BPM` with the best [`score`]; the first of equals.
 fn best_scoring(candidates: impl Iterator<Item = Peak>, frame_rate: f64) -> Option<Peak> {
     candidates
-        .filter(|p| p.lag > 0.0 && 60.0 * frame_rate / p.lag < MAX_BPM)
-        .map(|p| {
-            let bpm = 60.0 * frame_rate / p.lag;
-            let prior = -0.5 * ((bpm.log2() - START_BPM.log2()) / STD_OCTAVES).powi(2);
-            ((1e6 * p.height.max(0.0)).ln_1p() + prior, p)
-        })
+        .filter(|p| in_range(p, frame_rate))
+        .map(|p| (score(&p, frame_rate), p))
         .reduce(|best, c| if c.0 > best.0 { c } else { best })
         .map(|(_, p)| p)
 }
@@ -160,21 +243,92 @@ mod tests {
         assert_eq!(flat.lag, 7.0);
     }
 
-    /// Two peaks of equal true height, one on a whole lag (28, 92 BPM) and one between
-    /// lags (18.5, 140 BPM): whole lags see the second one lower and pick 92 BPM; refined,
-    /// the tempo near the prior's centre wins.
+    const FR: f64 = 43.066;
+
+    fn overlap() -> Vec<f64> {
+        window_overlap(&crate::music::spectral::hann(344))
+    }
+
+    /// A tempogram as a windowed autocorrelation shows it: a peak of height `h` at every
+    /// lag of `peaks` (`(lag, h)`), each scaled by the window's overlap at its lag.
+    fn tempogram(peaks: &[(f64, f64)]) -> Vec<f64> {
+        let ov = overlap();
+        let bump = |x: f64, c: f64| (1.0 - ((x - c) / 1.6).powi(2)).max(0.0);
+        (0..344)
+            .map(|l| {
+                let x = l as f64;
+                peaks
+                    .iter()
+                    .map(|&(c, h)| h * ov[c.round() as usize] * bump(x, c))
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// A beat of period `lag` with all its multiples up to the window's length.
+    fn beat(lag: f64, h: f64) -> Vec<(f64, f64)> {
+        (1..)
+            .map(|k| (k as f64 * lag, h))
+            .take_while(|&(l, _)| l < 340.0)
+            .collect()
+    }
+
+    /// A beat between lags (18.5, 140 BPM), and a peak as high at 1.5 beats sitting on a
+    /// whole lag (28, 92 BPM): whole lags see the beat's peak lower and pick 92 BPM;
+    /// refined, the beat wins.
     #[test]
     fn a_fast_tempo_between_lags_is_not_lost_to_a_slower_level_on_a_whole_lag() {
-        let fr = 43.066;
-        let bump = |x: f64, c: f64| (1.0 - ((x - c) / 1.6).powi(2)).max(0.0);
-        let tg: Vec<f64> = (0..60)
-            .map(|l| 0.5 * bump(l as f64, 28.0) + 0.5 * bump(l as f64, 18.5))
-            .collect();
-        let whole = best_whole_lag(&tg, fr).unwrap();
+        let mut peaks = beat(18.5, 0.5);
+        peaks.push((28.0, 0.5));
+        let tg = tempogram(&peaks);
+        let whole = best_whole_lag(&tg, FR).unwrap();
         assert_eq!(whole.lag, 28.0, "whole lags pick the slow level");
-        let p = best_peak(&tg, fr).unwrap();
+        let p = best_peak(&tg, &overlap(), FR).unwrap();
         assert!((p.lag - 18.5).abs() < 0.05, "{p:?}");
-        let bpm = 60.0 * fr / p.lag;
+        let bpm = 60.0 * FR / p.lag;
         assert!((bpm - 139.7).abs() < 0.5, "{bpm}");
+    }
+
+    /// A beat at lag 18.5 (140 BPM) and a higher peak at five sixteenths of it (23.1,
+    /// 112 BPM) whose double is no period: the family of the beat wins, though its own peak
+    /// alone scores lower.
+    #[test]
+    fn a_syncopation_peak_loses_to_the_beat_whose_multiples_are_periods() {
+        let mut peaks = beat(18.5, 0.5);
+        peaks.push((23.1, 0.6));
+        let tg = tempogram(&peaks);
+        let alone = best_scoring(
+            (2..343)
+                .filter(|&l| tg[l] > 0.0 && tg[l] >= tg[l - 1] && tg[l] >= tg[l + 1])
+                .map(|l| refine(tg[l - 1], tg[l], tg[l + 1], l)),
+            FR,
+        )
+        .unwrap();
+        assert!((alone.lag - 23.1).abs() < 0.05, "peaks alone: {alone:?}");
+        let p = best_peak(&tg, &overlap(), FR).unwrap();
+        assert!((p.lag - 18.5).abs() < 0.05, "{p:?}");
+    }
+
+    /// The family may be a faster level than the song's beat (its multiples are all
+    /// periods); the octave is still the prior's: a slow song (70 BPM, lag 36.9) whose beat
+    /// peak is much higher than its half-beat's keeps its slow tempo.
+    #[test]
+    fn the_octave_within_the_family_is_chosen_by_the_prior() {
+        let mut peaks = beat(36.9, 0.8);
+        peaks.push((18.45, 0.3));
+        let tg = tempogram(&peaks);
+        let p = best_peak(&tg, &overlap(), FR).unwrap();
+        assert!((p.lag - 36.9).abs() < 0.05, "{p:?}");
+        // A beat at 140 whose every multiple is as strong reads at 140, not at half of it.
+        let p = best_peak(&tempogram(&beat(18.45, 0.5)), &overlap(), FR).unwrap();
+        assert!((p.lag - 18.45).abs() < 0.05, "{p:?}");
+    }
+
+    #[test]
+    fn the_window_overlap_falls_from_one_to_zero() {
+        let o = overlap();
+        assert!((o[0] - 1.0).abs() < 1e-9);
+        assert!(o.windows(2).all(|w| w[1] <= w[0] + 1e-12));
+        assert!(o[343] < 1e-3 && o[172] < 0.2 && o[172] > 0.1, "{}", o[172]);
     }
 }
