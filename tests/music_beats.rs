@@ -259,6 +259,86 @@ fn four_on_the_floor_with_off_beat_hi_hats_is_tracked_on_the_kicks() {
     assert!(off <= 0.1, "F against the hi-hats {off:.2}");
 }
 
+/// A two-step breakbeat (kick on the beat and on the "and" of the second, snare on the
+/// second and fourth, hi-hats on every sixteenth), as drum and bass and breakbeat have it,
+/// at eight tempi from 70 to 175 BPM: its autocorrelation peaks at 3 sixteenths and at 1.5
+/// beats as well as at the beat. The tempo is read at the beat or an octave of it on at
+/// least 6 of the 8 (7 when this was written: 85 BPM is read at 113, 4:3, where the hi-hats
+/// make every multiple of a sixteenth a period). The best whole lag, without the beat's
+/// family, read 3 of 8 (92, 112, 152, 129 and 118 BPM at 70, 85, 115, 160 and 175;
+/// docs/music-analysis.md, "Tempo: peaks between lags, and the beat's family").
+#[test]
+fn a_breakbeat_is_read_at_its_beat_or_an_octave_at_any_tempo() {
+    let sr = 22_050usize;
+    let mut uniform = xorshift(7);
+    let mut noise = move || 2.0 * uniform() - 1.0;
+    let mut wrong = Vec::new();
+    for bpm in [70.0, 85.0, 100.0, 115.0, 130.0, 145.0, 160.0, 175.0] {
+        let beat = 60.0 / bpm;
+        let len = sr * 30;
+        let mut y = vec![0f32; len + sr];
+        let mut add = |t: f64, kind: u8, noise: &mut dyn FnMut() -> f64| {
+            let at = (t * sr as f64).round() as usize;
+            let mut prev = 0.0;
+            let n = (match kind {
+                0 => 0.15,
+                1 => 0.12,
+                _ => 0.04,
+            } * sr as f64) as usize;
+            for i in 0..n {
+                let s = i as f64 / sr as f64;
+                let v = match kind {
+                    // Kick: a falling sine.
+                    0 => {
+                        let f = 50.0 + 80.0 * (-s * 30.0).exp();
+                        (2.0 * std::f64::consts::PI * f * s).sin() * (-s * 25.0).exp()
+                    }
+                    // Snare: noise and a 190 Hz tone.
+                    1 => {
+                        0.6 * noise() * (-s * 30.0).exp()
+                            + 0.3
+                                * (2.0 * std::f64::consts::PI * 190.0 * s).sin()
+                                * (-s * 20.0).exp()
+                    }
+                    // Hi-hat: differenced (high-passed) noise.
+                    _ => {
+                        let x = noise();
+                        let d = x - prev;
+                        prev = x;
+                        0.25 * d * (-s * 90.0).exp()
+                    }
+                };
+                y[at + i] += (v / 4.0) as f32;
+            }
+        };
+        let beats = (30.0 / beat) as usize;
+        for k in 0..beats {
+            let t = k as f64 * beat;
+            match k % 4 {
+                0 => add(t, 0, &mut noise),
+                1 => {
+                    add(t, 1, &mut noise);
+                    add(t + beat / 2.0, 0, &mut noise);
+                }
+                3 => add(t, 1, &mut noise),
+                _ => {}
+            }
+            for s in 0..4 {
+                add(t + s as f64 * beat / 4.0, 2, &mut noise);
+            }
+        }
+        y.truncate(len);
+        let a = music::analyze_samples(&y).unwrap();
+        let ok = [0.5, 1.0, 2.0]
+            .iter()
+            .any(|m| (a.tempo_bpm / (m * bpm) - 1.0).abs() < 0.04);
+        if !ok {
+            wrong.push((bpm, a.tempo_bpm));
+        }
+    }
+    assert!(wrong.len() <= 2, "(true, read) BPM: {wrong:?}");
+}
+
 /// Music without a bass line keeps librosa's beats: high clicks on a steady 120 BPM over a
 /// low rumble that comes and goes at random (a sine of 50–110 Hz in bursts, about six a
 /// second). The low band then holds only the rumble, which does not pulse at the tempo,
