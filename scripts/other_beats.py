@@ -3,13 +3,16 @@
 track (OUT_DIR/<track file name>.txt, one time in seconds per line), for
 `scripts/evaluate_all.py --beats-dir OUT_DIR` and `dancegraph evaluate --beats`.
 
-usage: scripts/other_beats.py MUSIC_DIR OUT_DIR --tracker essentia|madmom
+usage: scripts/other_beats.py MUSIC_DIR OUT_DIR --tracker essentia|madmom|librosa
 
 essentia: `pip install essentia` (RhythmExtractor2013, multifeature, 44.1 kHz).
 madmom:   madmom 0.16.1 (RNNBeatProcessor + DBNBeatTrackingProcessor, 100 fps). It
           predates NumPy 1.24 and Python 3.10: use an environment with numpy<1.24 on
           Python <= 3.9; audio is read with soundfile and resampled to 44.1 kHz here,
           so no ffmpeg is needed.
+librosa:  librosa 0.11 `beat_track` with its defaults, on `librosa.load` at 22 050 Hz
+          (the tracker this service's follows, but for the tempo's choice and the beat
+          envelope: docs/music-analysis.md).
 """
 import argparse
 import pathlib
@@ -41,13 +44,23 @@ def madmom_beats(path):
     return list(DBNBeatTrackingProcessor(fps=100)(act))
 
 
+def librosa_beats(path):
+    import librosa
+    y, sr = librosa.load(str(path), sr=22050, mono=True)
+    _, beats = librosa.beat.beat_track(y=y, sr=sr, units="time")
+    return list(beats)
+
+
+TRACKERS = {"essentia": essentia_beats, "madmom": madmom_beats, "librosa": librosa_beats}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("music_dir")
     ap.add_argument("out_dir")
-    ap.add_argument("--tracker", choices=["essentia", "madmom"], required=True)
+    ap.add_argument("--tracker", choices=sorted(TRACKERS), required=True)
     args = ap.parse_args()
-    track = essentia_beats if args.tracker == "essentia" else madmom_beats
+    track = TRACKERS[args.tracker]
     out = pathlib.Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for p in sorted(pathlib.Path(args.music_dir).rglob("*")):
