@@ -9,6 +9,15 @@ fn analyse(name: &str) -> music::MusicAnalysis {
     music::analyze_bytes(&read(name), &Limits::default()).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// The analysis's tempo is within `rel` (a fraction) of `bpm`.
+fn assert_tempo_near(a: &music::MusicAnalysis, bpm: f64, rel: f64, what: &str) {
+    assert!(
+        (a.tempo_bpm - bpm).abs() < rel * bpm,
+        "{what}: {} vs {bpm} BPM",
+        a.tempo_bpm
+    );
+}
+
 /// Where librosa finds beats, ours are its beats: given librosa's tempo, the tracker on our
 /// beat envelope finds librosa's beats. Compared over librosa's span only: it trims weak
 /// beats at either end (and stops where the pulse does), while our beat envelope, with its
@@ -21,14 +30,11 @@ fn clip_beats_match_librosa() {
     for r in &reference.tracks {
         let y = music::decode_mono(&read(&r.file), &Limits::default()).unwrap();
         let bt = music::track_beats(&y);
+        let period = 60.0 / r.tempo_bpm;
+        let (first, last) = (r.beats_s[0], *r.beats_s.last().unwrap());
         let ours: Vec<f64> = music::beats::track(&bt.beat_envelope, r.tempo_bpm, fr)
             .iter()
             .map(|&f| f as f64 / fr - music::ONSET_LATENCY_S)
-            .collect();
-        let period = 60.0 / r.tempo_bpm;
-        let (first, last) = (r.beats_s[0], *r.beats_s.last().unwrap());
-        let ours: Vec<f64> = ours
-            .into_iter()
             .filter(|&b| b > first - 0.5 * period && b < last + 0.5 * period)
             .collect();
         let f = f_measure(&ours, &r.beats_s);
@@ -51,12 +57,7 @@ fn clip_tempi() {
         } else {
             r.tempo_bpm
         };
-        assert!(
-            (a.tempo_bpm - expected).abs() < 0.04 * expected,
-            "{}: {} vs {expected} BPM",
-            r.file,
-            a.tempo_bpm,
-        );
+        assert_tempo_near(&a, expected, 0.04, &r.file);
     }
 }
 
@@ -101,11 +102,7 @@ fn click_track_at_120_bpm() {
     let a = music::analyze_samples(&y).unwrap();
     // The beat period, 21.5 onset frames, falls between whole lags (117.5 and 123.0 BPM):
     // the tempogram's peak refined between them is within 1 %.
-    assert!(
-        (a.tempo_bpm - 120.0).abs() < 0.01 * 120.0,
-        "{}",
-        a.tempo_bpm
-    );
+    assert_tempo_near(&a, 120.0, 0.01, "clicks");
     let expected: Vec<f64> = (0..24).map(|k| k as f64 * 0.5 + 0.25).collect();
     let f = f_measure(&a.beats_s, &expected);
     assert!(f > 0.9, "F = {f}, beats {:?}", a.beats_s);
@@ -118,11 +115,7 @@ fn click_track_at_120_bpm() {
 #[test]
 fn a_fast_song_between_two_lags_is_read_at_its_tempo() {
     let a = analyse("brokenlight_30s.ogg");
-    assert!(
-        (a.tempo_bpm - 139.8).abs() < 0.02 * 139.8,
-        "{} BPM",
-        a.tempo_bpm
-    );
+    assert_tempo_near(&a, 139.8, 0.02, "brokenlight_30s");
     let [before, after] = a.beats_continued;
     let tracked = &a.beats_s[before..a.beats_s.len() - after];
     let mut iv: Vec<f64> = tracked.windows(2).map(|w| w[1] - w[0]).collect();
@@ -142,11 +135,7 @@ fn a_fast_song_between_two_lags_is_read_at_its_tempo() {
 #[test]
 fn a_syncopated_song_is_read_at_its_beat_not_at_five_sixteenths() {
     let a = analyse("chaos-fog_30s.ogg");
-    assert!(
-        (a.tempo_bpm - 141.1).abs() < 0.03 * 141.1,
-        "{} BPM",
-        a.tempo_bpm
-    );
+    assert_tempo_near(&a, 141.1, 0.03, "chaos-fog_30s");
 }
 
 /// A fixed, dependency-free uniform noise in [0, 1) (xorshift), so synthetic tracks are

@@ -1,6 +1,7 @@
 //! Global tempo: mean autocorrelation tempogram (8 s Hann windows, each normalised to
-//! its peak) weighted by a log-normal prior at 120 BPM with one octave of spread; the
-//! best peak is refined to a fractional lag.
+//! its peak) weighted by a log-normal prior at 120 BPM with one octave of spread; its
+//! peaks refined to fractional lags, the beat's family chosen by the peaks' multiples and
+//! the octave within it by the prior.
 
 use realfft::RealFftPlanner;
 
@@ -108,22 +109,14 @@ struct Peak {
 /// That favours faster levels (all their multiples are periods), so the octave is then
 /// chosen as before, by [`score`], among the peaks at ½, 1 and 2 times the family's lag.
 fn best_peak(tg: &[f64], overlap: &[f64], frame_rate: f64) -> Option<Peak> {
-    let peaks: Vec<Peak> = (2..tg.len().saturating_sub(1))
-        .filter(|&l| tg[l] > 0.0 && tg[l] >= tg[l - 1] && tg[l] >= tg[l + 1])
-        .map(|l| refine(tg[l - 1], tg[l], tg[l + 1], l))
+    let peaks: Vec<Peak> = refined_peaks(tg)
         .filter(|p| in_range(p, frame_rate))
         .collect();
-    let family = peaks
-        .iter()
-        .map(|p| {
-            let f = Peak {
-                lag: p.lag,
-                height: family_score(tg, overlap, p),
-            };
-            (score(&f, frame_rate), *p)
-        })
-        .reduce(|best, c| if c.0 > best.0 { c } else { best })
-        .map(|(_, p)| p);
+    let family = best_by(peaks.iter().copied(), |p| {
+        let lag = p.lag;
+        let height = family_score(tg, overlap, p);
+        score(&Peak { lag, height }, frame_rate)
+    });
     let Some(family) = family else {
         // A tempogram without an interior maximum (a monotone one): the best whole lag.
         return best_whole_lag(tg, frame_rate);
@@ -134,6 +127,13 @@ fn best_peak(tg: &[f64], overlap: &[f64], frame_rate: f64) -> Option<Peak> {
             .any(|m| (p.lag / (m * family.lag) - 1.0).abs() < OCTAVE_TOLERANCE)
     });
     best_scoring(octaves, frame_rate)
+}
+
+/// Every positive local maximum of the tempogram (not its ends), refined by [`refine`].
+fn refined_peaks(tg: &[f64]) -> impl Iterator<Item = Peak> + '_ {
+    (2..tg.len().saturating_sub(1))
+        .filter(|&l| tg[l] > 0.0 && tg[l] >= tg[l - 1] && tg[l] >= tg[l + 1])
+        .map(|l| refine(tg[l - 1], tg[l], tg[l + 1], l))
 }
 
 /// How far from ½, 1 or 2 times the family's lag a peak may lie to be one of its octaves.
@@ -204,9 +204,15 @@ fn best_whole_lag(tg: &[f64], frame_rate: f64) -> Option<Peak> {
 
 /// The candidate below `MAX_BPM` with the best [`score`]; the first of equals.
 fn best_scoring(candidates: impl Iterator<Item = Peak>, frame_rate: f64) -> Option<Peak> {
+    best_by(candidates.filter(|p| in_range(p, frame_rate)), |p| {
+        score(p, frame_rate)
+    })
+}
+
+/// The candidate with the highest `key`; the first of equals.
+fn best_by(candidates: impl Iterator<Item = Peak>, key: impl Fn(&Peak) -> f64) -> Option<Peak> {
     candidates
-        .filter(|p| in_range(p, frame_rate))
-        .map(|p| (score(&p, frame_rate), p))
+        .map(|p| (key(&p), p))
         .reduce(|best, c| if c.0 > best.0 { c } else { best })
         .map(|(_, p)| p)
 }
@@ -297,13 +303,7 @@ mod tests {
         let mut peaks = beat(18.5, 0.5);
         peaks.push((23.1, 0.6));
         let tg = tempogram(&peaks);
-        let alone = best_scoring(
-            (2..343)
-                .filter(|&l| tg[l] > 0.0 && tg[l] >= tg[l - 1] && tg[l] >= tg[l + 1])
-                .map(|l| refine(tg[l - 1], tg[l], tg[l + 1], l)),
-            FR,
-        )
-        .unwrap();
+        let alone = best_scoring(refined_peaks(&tg), FR).unwrap();
         assert!((alone.lag - 23.1).abs() < 0.05, "peaks alone: {alone:?}");
         let p = best_peak(&tg, &overlap(), FR).unwrap();
         assert!((p.lag - 18.5).abs() < 0.05, "{p:?}");
