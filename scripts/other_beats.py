@@ -3,7 +3,7 @@
 track (OUT_DIR/<track file name>.txt, one time in seconds per line), for
 `scripts/evaluate_all.py --beats-dir OUT_DIR` and `dancegraph evaluate --beats`.
 
-usage: scripts/other_beats.py MUSIC_DIR OUT_DIR --tracker essentia|madmom|librosa
+usage: scripts/other_beats.py MUSIC_DIR OUT_DIR --tracker essentia|madmom|librosa|librosa-dance
 
 essentia: `pip install essentia` (RhythmExtractor2013, multifeature, 44.1 kHz).
 madmom:   madmom 0.16.1 (RNNBeatProcessor + DBNBeatTrackingProcessor, 100 fps). It
@@ -13,6 +13,9 @@ madmom:   madmom 0.16.1 (RNNBeatProcessor + DBNBeatTrackingProcessor, 100 fps). 
 librosa:  librosa 0.11 `beat_track` with its defaults, on `librosa.load` at 22 050 Hz
           (the tracker this service's follows, but for the tempo's choice and the beat
           envelope: docs/music-analysis.md).
+librosa-dance: librosa as the dance-generation literature computes the music beats of
+          its beat-alignment score (Bailando, EDGE): 30 720 Hz, hop 512, its tempo
+          estimate as `start_bpm`, tightness 100.
 """
 import argparse
 import pathlib
@@ -51,7 +54,19 @@ def librosa_beats(path):
     return list(beats)
 
 
-TRACKERS = {"essentia": essentia_beats, "madmom": madmom_beats, "librosa": librosa_beats}
+def librosa_dance_beats(path):
+    import librosa
+    sr, hop = 15360 * 2, 512
+    y, _ = librosa.load(str(path), sr=sr, mono=True)
+    envelope = librosa.onset.onset_strength(y=y, sr=sr)
+    start_bpm = librosa.feature.tempo(y=y, sr=sr)[0]
+    _, beats = librosa.beat.beat_track(onset_envelope=envelope, sr=sr, hop_length=hop,
+                                       start_bpm=start_bpm, tightness=100)
+    return list(librosa.frames_to_time(beats, sr=sr, hop_length=hop))
+
+
+TRACKERS = {"essentia": essentia_beats, "madmom": madmom_beats, "librosa": librosa_beats,
+            "librosa-dance": librosa_dance_beats}
 
 
 def main():

@@ -287,6 +287,8 @@ pub struct Report {
     pub seed: u64,
     pub tempo_bpm: f64,
     pub duration_s: f64,
+    /// Where the music sounds; the dance holds still before and after (`warp.held_s`).
+    pub sounding_s: Option<[f64; 2]>,
     /// The style asked for (`null`: any).
     pub style: Option<String>,
     pub library: String,
@@ -349,6 +351,84 @@ pub fn generate_formats(
     )
 }
 
+/// Milliseconds per pipeline stage, each lap from the end of the one before.
+struct Laps {
+    clock: Instant,
+    ms: std::collections::BTreeMap<String, f64>,
+}
+
+impl Laps {
+    fn start() -> Laps {
+        Laps {
+            clock: Instant::now(),
+            ms: Default::default(),
+        }
+    }
+
+    fn lap(&mut self, name: &str) {
+        self.ms
+            .insert(name.to_string(), self.clock.elapsed().as_secs_f64() * 1e3);
+        self.clock = Instant::now();
+    }
+}
+
+/// Every format of `formats`, with the time each took. The writers are independent: a job
+/// that renders every format runs them side by side.
+fn render_all(
+    formats: &[OutputFormat],
+    figure: &crate::output::Figure,
+    dance: &crate::synthesis::Dance,
+    timeline: &crate::output::Timeline<'_>,
+) -> Vec<(OutputFormat, Vec<u8>, f64)> {
+    use rayon::prelude::*;
+    formats
+        .par_iter()
+        .map(|&format| {
+            let t = Instant::now();
+            let bytes = crate::output::render(format, figure, dance, timeline);
+            (format, bytes, t.elapsed().as_secs_f64() * 1e3)
+        })
+        .collect()
+}
+
+/// What the match chose and how it was rendered, for `generate --report` and the jobs.
+fn report(
+    library: &Library,
+    music: &MusicAnalysis,
+    opts: &GenerateOptions,
+    matched: &crate::matching::SongMatch,
+    dance: &crate::synthesis::Dance,
+    rig: Option<crate::rig::RetargetReport>,
+    timings_ms: std::collections::BTreeMap<String, f64>,
+) -> Report {
+    let m = &matched.result;
+    Report {
+        strategy: opts.strategy,
+        seed: opts.seed,
+        tempo_bpm: music.tempo_bpm,
+        duration_s: music.duration_s,
+        sounding_s: music.sounding_s,
+        style: opts.style.clone(),
+        library: library.name.clone(),
+        library_version: library.version,
+        windows_offered: matched.offered,
+        speed_band: matched.band,
+        segments: dance.placements.clone(),
+        seams_s: dance.seams_s.clone(),
+        ssm_difference: m.ssm_difference,
+        ssm_correlation: m.ssm_correlation,
+        correlation_cost: m.correlation_cost,
+        candidates: m.candidates,
+        winner_rank: m.winner_rank,
+        candidate_diversity: m.candidate_diversity,
+        music_ssm: square(&m.music_ssm, m.path.len()),
+        motion_ssm: square(&m.motion_ssm, m.path.len()),
+        warp: dance.warp.clone(),
+        rig,
+        timings_ms,
+    }
+}
+
 /// [`generate_formats`] with synthesis options of one's own (e.g. without foot locking,
 /// to measure what each pass does).
 pub fn generate_with(
@@ -359,12 +439,7 @@ pub fn generate_with(
     formats: &[OutputFormat],
     progress: Progress<'_>,
 ) -> Result<Generated, GenerateError> {
-    let mut timings = std::collections::BTreeMap::new();
-    let mut clock = Instant::now();
-    let mut lap = |name: &str, timings: &mut std::collections::BTreeMap<String, f64>| {
-        timings.insert(name.to_string(), clock.elapsed().as_secs_f64() * 1e3);
-        clock = Instant::now();
-    };
+    let mut laps = Laps::start();
     if !(1.0..=240.0).contains(&opts.fps) {
         return Err(GenerateError::InvalidOption(format!(
             "fps must be within 1..=240, got {}",
@@ -396,18 +471,18 @@ pub fn generate_with(
     };
     let (music, truncated) = crate::music::analyze_bytes_noting(music_bytes, &limits)
         .map_err(|e| cancelled(e.into()))?;
-    lap("music_analysis", &mut timings);
+    laps.lap("music_analysis");
 
     check(progress, "matching", 0.4)?;
     let (matched, segments) = plan(library, &music, opts).map_err(cancelled)?;
-    lap("matching", &mut timings);
+    laps.lap("matching");
 
     // On a rig, the accents synthesis pins are the rig's own (`rig::accents`).
     let rig_accents = match &opts.rig {
         Some(rig) => {
             check(progress, "measuring accents on the rig", 0.6)?;
             let a = accents_on_rig(library, &segments, rig)?;
-            lap("rig_accents", &mut timings);
+            laps.lap("rig_accents");
             Some(a)
         }
         None => None,
@@ -416,6 +491,11 @@ pub fn generate_with(
     check(progress, "synthesising", 0.7)?;
     let synthesis = SynthesisOptions {
         cancel: opts.cancel.clone(),
+        rest: crate::synthesis::Rest::outside(
+            music.sounding_s,
+            music.duration_s,
+            60.0 / music.tempo_bpm,
+        ),
         ..synthesis.clone()
     };
     let source = crate::synthesis::Source {
@@ -424,7 +504,7 @@ pub fn generate_with(
     };
     let mut dance = synthesize(&source, &segments, music.duration_s, opts.fps, &synthesis)
         .map_err(|e| cancelled(e.into()))?;
-    lap("synthesis", &mut timings);
+    laps.lap("synthesis");
 
     let mut figure = crate::output::Figure::library(library);
     let mut retargeted = None;
@@ -433,58 +513,23 @@ pub fn generate_with(
         let roles = crate::rig::retarget::library_roles(&library.skeleton)?;
         let (f, d, report) = crate::rig::retarget(&figure, &roles, &dance, rig)?;
         (figure, dance, retargeted) = (f, d, Some(report));
-        lap("retarget", &mut timings);
+        laps.lap("retarget");
     }
 
     check(progress, "writing", 0.9)?;
-    let m = &matched.result;
     let timeline = crate::output::Timeline {
         beats_s: &music.beats_s,
         duration_s: music.duration_s,
     };
-    // The writers are independent: a job that renders every format runs them side by
-    // side (each format's own time is reported; `output` is the wall time of all).
-    let rendered: Vec<(OutputFormat, Vec<u8>, f64)> = {
-        use rayon::prelude::*;
-        formats
-            .par_iter()
-            .map(|&format| {
-                let t = Instant::now();
-                let bytes = crate::output::render(format, &figure, &dance, &timeline);
-                (format, bytes, t.elapsed().as_secs_f64() * 1e3)
-            })
-            .collect()
-    };
-    lap("output", &mut timings);
+    // Each format's own time is reported; `output` is the wall time of all.
+    let rendered = render_all(formats, &figure, &dance, &timeline);
+    laps.lap("output");
     let mut outputs = Vec::with_capacity(rendered.len());
     for (format, bytes, ms) in rendered {
-        timings.insert(format!("output_{}", format.name()), ms);
+        laps.ms.insert(format!("output_{}", format.name()), ms);
         outputs.push((format, bytes));
     }
-    let report = Report {
-        strategy: opts.strategy,
-        seed: opts.seed,
-        tempo_bpm: music.tempo_bpm,
-        duration_s: music.duration_s,
-        style: opts.style.clone(),
-        library: library.name.clone(),
-        library_version: library.version,
-        windows_offered: matched.offered,
-        speed_band: matched.band,
-        segments: dance.placements.clone(),
-        seams_s: dance.seams_s.clone(),
-        ssm_difference: m.ssm_difference,
-        ssm_correlation: m.ssm_correlation,
-        correlation_cost: m.correlation_cost,
-        candidates: m.candidates,
-        winner_rank: m.winner_rank,
-        candidate_diversity: m.candidate_diversity,
-        music_ssm: square(&m.music_ssm, m.path.len()),
-        motion_ssm: square(&m.motion_ssm, m.path.len()),
-        warp: dance.warp.clone(),
-        rig: retargeted,
-        timings_ms: timings,
-    };
+    let report = report(library, &music, opts, &matched, &dance, retargeted, laps.ms);
     let report = serde_json::to_string_pretty(&report).expect("report serialises");
     progress("done", 1.0);
     let warnings = if truncated {

@@ -421,6 +421,77 @@ fn post_passes_keep_the_beat() {
     );
 }
 
+/// A song that begins and ends in silence: the dance holds still until the music starts
+/// (coming out of rest over the beat before it), dances on the beat while it sounds, and
+/// comes to rest after it, for `matched` and `random` alike.
+#[test]
+fn the_dance_waits_for_the_music_and_stops_with_it() {
+    let y = dancegraph::music::decode_mono(
+        &std::fs::read(common::fixture("music/mirror_30s.ogg")).unwrap(),
+        &Default::default(),
+    )
+    .unwrap();
+    let rate = dancegraph::music::SAMPLE_RATE;
+    let (lead, tail) = (5.0, 4.0);
+    let pad = |s: f64| (s * rate as f64) as usize;
+    let total = pad(lead) + y.len() + pad(tail);
+    let bytes = common::wav(rate, total as f64 / rate as f64, |i| {
+        let v = i.checked_sub(pad(lead)).and_then(|j| y.get(j)).copied();
+        (v.unwrap_or(0.0).clamp(-1.0, 1.0) * 32767.0) as i16
+    });
+    let [plain_start, plain_end] = dancegraph::music::analyze_samples(&y)
+        .unwrap()
+        .sounding_s
+        .unwrap();
+    let y = dancegraph::music::decode_mono(&bytes, &Default::default()).unwrap();
+    let m = dancegraph::music::analyze_samples(&y).unwrap();
+    // Where the clip itself sounds, moved by the lead-in (the clip fades out over its
+    // last quarter second).
+    let [start, end] = m.sounding_s.unwrap();
+    assert!(
+        (start - plain_start - lead).abs() < 0.05 && (end - plain_end - lead).abs() < 0.05,
+        "sounds {start}..{end}, the clip alone {plain_start}..{plain_end}"
+    );
+    let ease = (60.0 / m.tempo_bpm).clamp(0.3, 1.0);
+    let lib = library();
+    for strategy in [Strategy::Matched, Strategy::Random] {
+        let (clip, report) = dance(
+            &bytes,
+            &GenerateOptions {
+                strategy,
+                ..Default::default()
+            },
+        );
+        let pts = fk::clip_positions_m(&clip, lib.unit_m);
+        let e = summed_speed(&pts, lib.skeleton.joints.len(), clip.fps());
+        let at = |t: f64| (t * clip.fps()) as usize;
+        let sounding = &e[at(start) + 1..at(end)];
+        let moving = sounding.iter().sum::<f64>() / sounding.len() as f64;
+        let held: Vec<f64> = e[1..at(start - ease)]
+            .iter()
+            .chain(&e[at(end + ease) + 2..])
+            .copied()
+            .collect();
+        let still = held.iter().cloned().fold(0.0, f64::max);
+        assert!(
+            moving > 0.5 && still < 1e-3 * moving,
+            "{strategy:?}: summed joint speed {still} at rest against {moving} in the music"
+        );
+        let held_s = report["warp"]["held_s"].as_f64().unwrap();
+        assert!(
+            (held_s - (start + (m.duration_s - end) - 2.0 * ease)).abs() < 0.05,
+            "{strategy:?}: held {held_s} s"
+        );
+        let ev = evaluate(&m, &y, &clip);
+        assert!(
+            ev.beats.bas_aist_excess > 0.25,
+            "{strategy:?}: {:?}",
+            ev.beats
+        );
+        assert!(ev.jerk_ratio < 5.0, "{strategy:?}: jerk {}", ev.jerk_ratio);
+    }
+}
+
 /// Every style of the bundled library is in the graph, and a style asked for is the only
 /// one danced.
 #[test]

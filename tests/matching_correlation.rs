@@ -232,6 +232,7 @@ fn example_pair_from_a_music_analysis() {
         beats_s: (0..48).map(|b| b as f64 * 0.5).collect(),
         beat_strengths: vec![1.0; 48],
         beats_continued: [0, 0],
+        sounding_s: None,
         feature_names: (0..30).map(|i| format!("f{i}")).collect(),
         segments: (0..3).map(seg).collect(),
     };

@@ -482,3 +482,41 @@ fn beats_continue_to_both_ends_of_the_song_at_the_tracked_period() {
     // The tracker stops short of the ends on these clips, so beats were added.
     assert!(continued > 0);
 }
+
+/// A file that begins and ends in silence (an encoder's padding, the room after a
+/// fade-out): the music sounds between the two, the beats are continued to its ends but
+/// not into the silence, and within it they are the unpadded song's beats.
+#[test]
+fn beats_stop_where_the_music_does_and_not_at_the_files_ends() {
+    let sr = music::SAMPLE_RATE as f64;
+    let y = music::decode_mono(&read("race1_12s.ogg"), &Limits::default()).unwrap();
+    let plain = music::analyze_samples(&y).unwrap();
+    let (lead, tail) = (4.0, 3.0);
+    let mut padded = vec![0f32; (lead * sr) as usize];
+    padded.extend_from_slice(&y);
+    padded.extend(std::iter::repeat(0f32).take((tail * sr) as usize));
+    let a = music::analyze_samples(&padded).unwrap();
+    let music_end = lead + y.len() as f64 / sr;
+    let [start, end] = a.sounding_s.expect("measured");
+    assert!((start - lead).abs() < 0.1, "sounds from {start}");
+    assert!(
+        (end - music_end).abs() < 0.1,
+        "sounds to {end}, music ends at {music_end}"
+    );
+    let (first, last) = (a.beats_s[0], *a.beats_s.last().unwrap());
+    let period = 60.0 / a.tempo_bpm;
+    assert!(
+        first >= start - 0.05 && first < start + 1.1 * period,
+        "first beat {first}"
+    );
+    assert!(
+        last <= end + 0.05 && last > end - 1.1 * period,
+        "last beat {last}"
+    );
+    // The plain clip sounds from edge to edge: its beats reach both ends, as before.
+    let [p0, p1] = plain.sounding_s.expect("measured");
+    assert!(p0 < 0.05 && plain.duration_s - p1 < 0.05, "{p0}..{p1}");
+    let shifted: Vec<f64> = plain.beats_s.iter().map(|b| b + lead).collect();
+    let f = f_measure(&a.beats_s, &shifted);
+    assert!(f > 0.9, "F = {f} against the unpadded song's beats");
+}

@@ -1,6 +1,8 @@
 //! Dynamic-programming beat tracker (Ellis 2007), with librosa's choices for the
 //! local score, the last beat and the trimming of weak beats at either end.
 
+use std::ops::RangeInclusive;
+
 const TIGHTNESS: f64 = 100.0;
 
 /// The beat period of `bpm` in onset frames (at least one). Fractional: the tempo is
@@ -149,17 +151,23 @@ fn trim(local: &[f64], beats: Vec<usize>) -> Vec<usize> {
         .collect()
 }
 
-/// Continue a tracked beat sequence to both ends of the song, so that a dance keeps its
-/// beat through quiet or beatless stretches (where the tracker, like librosa, stops):
-/// each new beat is one local period (the median of the nearest 8 intervals) from the
-/// last, moved onto the strongest onset within ±8 % of the period when that onset is
-/// above the envelope's median, else left where the period puts it. Returns the beats and
-/// how many were added before and after.
-pub fn extend_to_ends(beats: &[usize], onset: &[f32]) -> (Vec<usize>, usize, usize) {
+/// Continue a tracked beat sequence to both ends of where the music sounds (onset frames
+/// `sounding`, inclusive; `music::sound`), so that a dance keeps its beat through quiet or
+/// beatless stretches (where the tracker, like librosa, stops) but not into the silence
+/// before or after the music: each new beat is one local period (the median of the
+/// nearest 8 intervals) from the last, moved onto the strongest onset within ±8 % of the
+/// period when that onset is above the envelope's median, else left where the period puts
+/// it. Returns the beats and how many were added before and after.
+pub fn extend_to_ends(
+    beats: &[usize],
+    onset: &[f32],
+    sounding: RangeInclusive<usize>,
+) -> (Vec<usize>, usize, usize) {
     let n = onset.len();
     if beats.len() < 2 || n == 0 {
         return (beats.to_vec(), 0, 0);
     }
+    let (lo, hi) = (*sounding.start(), (*sounding.end()).min(n - 1));
     let mut sorted: Vec<f32> = onset.to_vec();
     sorted.sort_by(f32::total_cmp);
     let floor = sorted[n / 2];
@@ -169,13 +177,13 @@ pub fn extend_to_ends(beats: &[usize], onset: &[f32]) -> (Vec<usize>, usize, usi
         iv[iv.len() / 2]
     };
     let snap = |guess: f64, p: f64| -> Option<usize> {
-        if guess < 0.0 || guess > (n - 1) as f64 {
+        if guess < lo as f64 || guess > hi as f64 {
             return None;
         }
         let r = (0.08 * p).round().max(1.0) as isize;
         let g = guess.round() as isize;
         let best = (g - r..=g + r)
-            .filter(|&i| i >= 0 && (i as usize) < n)
+            .filter(|&i| i >= lo as isize && i <= hi as isize)
             .max_by(|&a, &b| onset[a as usize].total_cmp(&onset[b as usize]))?;
         Some(if onset[best as usize] > floor {
             best as usize

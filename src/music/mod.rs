@@ -16,6 +16,7 @@ mod error;
 pub mod features;
 pub mod onset;
 pub mod resample;
+pub mod sound;
 pub mod spectral;
 mod stats;
 pub mod tempo;
@@ -60,6 +61,12 @@ pub struct MusicAnalysis {
     /// tracked beat to the song's ends (`beats::extend_to_ends`).
     #[serde(default)]
     pub beats_continued: [usize; 2],
+    /// `[start, end]`, seconds: from the first to the last moment the music sounds
+    /// (`sound::sounding_frames`). Before and after it the file is silent; no beat is
+    /// continued there and the dance holds still (`synthesis::rest`). `None` in analyses
+    /// stored before it was measured.
+    #[serde(default)]
+    pub sounding_s: Option<[f64; 2]>,
     pub feature_names: Vec<String>,
     pub segments: Vec<MusicSegment>,
 }
@@ -298,7 +305,12 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         return Err(MusicError::NoBeat);
     }
     let fr = onset_frame_rate();
-    let (beat_frames, before, after) = beats::extend_to_ends(&bt.beat_frames, &bt.beat_envelope);
+    let hop_s = onset::HOP as f64 / sr;
+    // Frame RMS and the onset envelope share the 512-sample hop: one index for both.
+    let last_frame = bt.beat_envelope.len().saturating_sub(1);
+    let (first_sound, last_sound) = sound::sounding_frames(&timbral.rms).unwrap_or((0, last_frame));
+    let (beat_frames, before, after) =
+        beats::extend_to_ends(&bt.beat_frames, &bt.beat_envelope, first_sound..=last_sound);
     let beats_s: Vec<f64> = beat_frames
         .iter()
         // Beats are at least a period apart, so only the first can fall below 0.
@@ -342,6 +354,10 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         tempo_bpm: bt.tempo_bpm,
         beat_strengths: beat_strengths(&bt.beat_envelope, &beat_frames),
         beats_continued: [before, after],
+        sounding_s: Some([
+            (first_sound as f64 * hop_s).min(duration_s),
+            (last_sound as f64 * hop_s).min(duration_s),
+        ]),
         beats_s,
         feature_names: feature_names().iter().map(|s| s.to_string()).collect(),
         segments,

@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use super::align::{align, BeatGrid};
 use super::pose::{blend_weight, Pose};
+use super::rest::Rest;
 use super::timewarp::{Knot, SpeedLimits, Warp};
 use crate::graph::{FloorAlignment, MotionGraph};
 use crate::motion::fk::FkPlan;
@@ -63,6 +64,10 @@ pub struct WarpReport {
     /// Pins the alignment chose but the warp let go: with them no C¹ warp stays within
     /// the playback limits (docs/synthesis.md, "Time warp").
     pub released_pins: usize,
+    /// Seconds the dance holds still because the song is silent there (before the music
+    /// starts and after it ends; `rest.rs`). The speeds above leave those frames out, and
+    /// the eases into and out of rest.
+    pub held_s: f64,
 }
 
 /// The synthesised dance: channel values per frame on the library skeleton.
@@ -93,6 +98,8 @@ pub struct SynthesisOptions {
     pub foot_lock: Option<FootLockOptions>,
     /// Checked once per output frame.
     pub cancel: crate::cancel::Cancel,
+    /// Where the song is silent and the dance holds still (`rest.rs`; none by default).
+    pub rest: Rest,
 }
 
 impl Default for SynthesisOptions {
@@ -102,6 +109,7 @@ impl Default for SynthesisOptions {
             limits: SpeedLimits::default(),
             foot_lock: Some(FootLockOptions::default()),
             cancel: Default::default(),
+            rest: Rest::NONE,
         }
     }
 }
@@ -403,6 +411,7 @@ pub fn synthesize(
             .sum(),
         accents: runs.iter().map(|r| r.accents).sum(),
         released_pins: runs.iter().map(|r| r.released_pins).sum(),
+        held_s: opts.rest.held_s(duration_s),
         ..WarpReport::default()
     };
     let mut prev: Option<(usize, f64)> = None;
@@ -411,7 +420,8 @@ pub fn synthesize(
     let mut turns: Vec<Option<Vec<DQuat>>> = vec![None; runs.len()];
     for i in 0..frames {
         opts.cancel.check()?;
-        let t = i as f64 / fps;
+        // The dance's own clock: the music's while it sounds, held where it is silent.
+        let (t, rate) = opts.rest.dance_time(i as f64 / fps);
         let r = seams.partition_point(|&s| s <= t);
         let mut pose = pose_of(r, t);
         // Inside the blend into run r (it may start on the seam) or into run r + 1 (it may
@@ -434,6 +444,11 @@ pub fn synthesize(
             pose = before.blend_continuing(&after, blend_weight(u), &mut turns[into]);
         }
         pose.to_channels(src.skeleton, &mut values);
+        if rate < 1.0 {
+            // Resting or easing: not the clips' playback speed the limits are about.
+            prev = None;
+            continue;
+        }
         let speed = runs[r].warp.rate_at(t) / src.clips[runs[r].clip].fps;
         report.min_speed = report.min_speed.min(speed);
         report.max_speed = report.max_speed.max(speed);

@@ -5,6 +5,7 @@
 pub mod align;
 pub mod compose;
 pub mod pose;
+pub mod rest;
 pub mod timewarp;
 
 // The BVH and BVH-JSON writers moved to `output`; these paths keep working.
@@ -16,4 +17,5 @@ pub use compose::{
     synthesize, Dance, DanceSegment, Placement, Source, SynthesisError, SynthesisOptions,
     WarpReport,
 };
+pub use rest::Rest;
 pub use timewarp::{Knot, SpeedLimits, Warp};
