@@ -161,10 +161,21 @@ pub fn features_with_map(
         });
     }
     let key = body.key_points();
-    let k = key.len() as f64;
     let mut out = Vec::with_capacity(FEATURE_COUNT);
+    dynamic(&frames, &key, dt, &mut out);
+    span_and_density(&frames, body, &key, dt, &mut out);
+    arm_shape(&frames, body, &mut out);
+    out.push(footsteps(&frames, body, dt) as f64);
+    out.extend(stats(&balance(&frames, body, &key)));
+    debug_assert_eq!(out.len(), FEATURE_COUNT);
+    Ok(out)
+}
 
-    // Dynamic: per-joint displacement between samples, in the world.
+/// Velocity, acceleration and direction change of the key points (9 features): per-joint
+/// displacement between samples, in the world.
+fn dynamic(frames: &[&Vec<DVec3>], key: &[usize], dt: f64, out: &mut Vec<f64>) {
+    let t = frames.len();
+    let k = key.len() as f64;
     let speed = |a: usize, i: usize| frames[a + 1][i].distance(frames[a][i]) / dt;
     let vel: Vec<f64> = (0..t - 1)
         .map(|a| key.iter().map(|&i| speed(a, i)).sum::<f64>() / k)
@@ -195,8 +206,18 @@ pub fn features_with_map(
     out.extend(stats(&vel));
     out.extend(stats(&acc));
     out.extend(stats(&dir));
+}
 
-    // Postural, in the body frame.
+/// Span of the body (mean, variance, range) and density (overall, variance, range), in the
+/// body frame (6 features).
+fn span_and_density(
+    frames: &[&Vec<DVec3>],
+    body: &BodyMap,
+    key: &[usize],
+    dt: f64,
+    out: &mut Vec<f64>,
+) {
+    let t = frames.len();
     let local: Vec<Vec<DVec3>> = frames
         .iter()
         .map(|p| {
@@ -233,15 +254,19 @@ pub fn features_with_map(
         .collect();
     let [_, rv, rr] = stats(&rho);
     out.extend([rv, rr]);
+}
 
-    // Arm shape: hand relative to the shoulder, (vertical, outward, forward).
+/// Arm shape: each hand relative to its shoulder, (vertical, outward, forward) in the
+/// body frame, left then right (18 features).
+fn arm_shape(frames: &[&Vec<DVec3>], body: &BodyMap, out: &mut Vec<f64>) {
+    let t = frames.len();
     for (side, sign) in [(&body.left, 1.0), (&body.right, -1.0)] {
         let mut comps = [
             Vec::with_capacity(t),
             Vec::with_capacity(t),
             Vec::with_capacity(t),
         ];
-        for p in &frames {
+        for p in frames {
             let f = BodyFrame::new(p, body);
             let w = f.local(p[side.wrist]) - f.local(p[side.shoulder]);
             comps[0].push(w.y);
@@ -252,8 +277,11 @@ pub fn features_with_map(
             out.extend(stats(c));
         }
     }
+}
 
-    // Footsteps: contact onsets after a swing.
+/// Footsteps: contact onsets after a swing of at least `MIN_SWING_S`, both feet.
+fn footsteps(frames: &[&Vec<DVec3>], body: &BodyMap, dt: f64) -> usize {
+    let t = frames.len();
     let lowest = |p: &[DVec3], l: &super::body::Limbs| {
         if p[l.toe].y < p[l.ankle].y {
             l.toe
@@ -301,20 +329,20 @@ pub fn features_with_map(
             }
         }
     }
-    out.push(steps as f64);
+    steps
+}
 
-    // Balance: ground distance from the body centre to the middle of the heels' rectangle.
-    let bal: Vec<f64> = frames
+/// Balance per sample: ground distance from the body centre to the middle of the heels.
+fn balance(frames: &[&Vec<DVec3>], body: &BodyMap, key: &[usize]) -> Vec<f64> {
+    let k = key.len() as f64;
+    frames
         .iter()
         .map(|p| {
             let c = key.iter().map(|&i| p[i]).sum::<DVec3>() / k;
             let h = (p[body.left.ankle] + p[body.right.ankle]) * 0.5;
             ((c.x - h.x).powi(2) + (c.z - h.z).powi(2)).sqrt()
         })
-        .collect();
-    out.extend(stats(&bal));
-    debug_assert_eq!(out.len(), FEATURE_COUNT);
-    Ok(out)
+        .collect()
 }
 
 /// How each feature scales when the same motion plays `speed` times as fast (clip seconds

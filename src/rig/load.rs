@@ -61,41 +61,61 @@ fn rigid(m: DMat4, what: &str) -> Result<(DVec3, DQuat), RigError> {
     Ok((translation, rotation.normalize()))
 }
 
-fn load_gltf(bytes: &[u8]) -> Result<Loaded, RigError> {
-    let doc = gltf::Gltf::from_slice(bytes).map_err(gltf_error)?;
-    let nodes: Vec<gltf::Node> = doc.nodes().collect();
-    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
-    for n in &nodes {
-        for c in n.children() {
-            parent[c.index()] = Some(n.index());
+/// The glTF node forest: each node's parent and local matrix, world matrices on demand.
+struct NodeForest {
+    parent: Vec<Option<usize>>,
+    local: Vec<DMat4>,
+    world: Vec<Option<DMat4>>,
+}
+
+impl NodeForest {
+    fn new(doc: &gltf::Gltf) -> NodeForest {
+        let count = doc.nodes().len();
+        let mut parent: Vec<Option<usize>> = vec![None; count];
+        for n in doc.nodes() {
+            for c in n.children() {
+                parent[c.index()] = Some(n.index());
+            }
+        }
+        let local = doc
+            .nodes()
+            .map(|n| glam::Mat4::from_cols_array_2d(&n.transform().matrix()).as_dmat4())
+            .collect();
+        NodeForest {
+            parent,
+            local,
+            world: vec![None; count],
         }
     }
-    let local: Vec<DMat4> = nodes
-        .iter()
-        .map(|n| glam::Mat4::from_cols_array_2d(&n.transform().matrix()).as_dmat4())
-        .collect();
-    // World matrices, parents first (a glTF node graph is a forest, so this ends).
-    let mut world: Vec<Option<DMat4>> = vec![None; nodes.len()];
-    fn world_of(
-        i: usize,
-        parent: &[Option<usize>],
-        local: &[DMat4],
-        world: &mut [Option<DMat4>],
-        depth: usize,
-    ) -> Result<DMat4, RigError> {
-        if let Some(m) = world[i] {
+
+    /// World matrix of node `i`, parents first (a glTF node graph is a forest, so this
+    /// ends; a file whose parents loop is refused).
+    fn world(&mut self, i: usize) -> Result<DMat4, RigError> {
+        self.world_at(i, 0)
+    }
+
+    fn world_at(&mut self, i: usize, depth: usize) -> Result<DMat4, RigError> {
+        if let Some(m) = self.world[i] {
             return Ok(m);
         }
-        if depth > parent.len() {
+        if depth > self.parent.len() {
             return Err(RigError::Gltf("the node hierarchy has a cycle".into()));
         }
-        let m = match parent[i] {
-            Some(p) => world_of(p, parent, local, world, depth + 1)? * local[i],
-            None => local[i],
+        let m = match self.parent[i] {
+            Some(p) => self.world_at(p, depth + 1)? * self.local[i],
+            None => self.local[i],
         };
-        world[i] = Some(m);
+        self.world[i] = Some(m);
         Ok(m)
     }
+}
+
+/// The skin's joint nodes in skeleton order (depth-first from its one root, children in
+/// node order, so parents come first), each with its nearest ancestor that is a joint too.
+fn skin_joints(
+    doc: &gltf::Gltf,
+    parent: &[Option<usize>],
+) -> Result<Vec<(usize, Option<usize>)>, RigError> {
     let skin = doc.skins().next().ok_or_else(|| {
         RigError::Gltf("the file has no skin: export the character with its armature".into())
     })?;
@@ -106,12 +126,10 @@ fn load_gltf(bytes: &[u8]) -> Result<Loaded, RigError> {
             joints.len()
         )));
     }
-    let in_skin = |i: usize| joints.contains(&i);
-    // Each joint's nearest ancestor that is a joint too.
     let joint_parent = |i: usize| {
         let mut at = parent[i];
         while let Some(p) = at {
-            if in_skin(p) {
+            if joints.contains(&p) {
                 return Some(p);
             }
             at = parent[p];
@@ -129,11 +147,10 @@ fn load_gltf(bytes: &[u8]) -> Result<Loaded, RigError> {
             roots.len()
         )));
     };
-    // Depth-first, children in node order, so parents come first.
     let mut order = Vec::with_capacity(joints.len());
     let mut stack = vec![root];
     while let Some(j) = stack.pop() {
-        order.push(j);
+        order.push((j, joint_parent(j)));
         let mut kids: Vec<usize> = joints
             .iter()
             .copied()
@@ -142,9 +159,34 @@ fn load_gltf(bytes: &[u8]) -> Result<Loaded, RigError> {
         kids.reverse();
         stack.extend(kids);
     }
-    let index_of: HashMap<usize, usize> = order.iter().enumerate().map(|(k, &n)| (n, k)).collect();
+    Ok(order)
+}
 
-    let root_world = world_of(root, &parent, &local, &mut world, 0)?;
+/// BVH-style channels: the root moves and turns, every other joint turns.
+fn rig_channels(is_root: bool) -> Vec<Channel> {
+    let rotations = [Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
+    if is_root {
+        [Channel::Xposition, Channel::Yposition, Channel::Zposition]
+            .into_iter()
+            .chain(rotations)
+            .collect()
+    } else {
+        rotations.to_vec()
+    }
+}
+
+fn load_gltf(bytes: &[u8]) -> Result<Loaded, RigError> {
+    let doc = gltf::Gltf::from_slice(bytes).map_err(gltf_error)?;
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    let mut forest = NodeForest::new(&doc);
+    let order = skin_joints(&doc, &forest.parent)?;
+    let index_of: HashMap<usize, usize> = order
+        .iter()
+        .enumerate()
+        .map(|(k, &(n, _))| (n, k))
+        .collect();
+    let root = order[0].0;
+    let root_world = forest.world(root)?;
     let (scale, root_rotation, root_translation) = root_world.to_scale_rotation_translation();
     if !(scale.min_element() > 0.0 && scale.max_element() / scale.min_element() < 1.001) {
         return Err(RigError::Gltf(format!(
@@ -154,37 +196,24 @@ fn load_gltf(bytes: &[u8]) -> Result<Loaded, RigError> {
     let unit_m = scale.x;
     let mut out_joints = Vec::with_capacity(order.len());
     let mut rest = Vec::with_capacity(order.len());
-    for &n in &order {
+    for &(n, joint_parent) in &order {
         let name = nodes[n]
             .name()
             .map(str::to_string)
             .unwrap_or_else(|| format!("joint{n}"));
-        let (offset, rotation, parent_index) = if n == root {
-            (root_translation / unit_m, root_rotation.normalize(), None)
-        } else {
-            let p = joint_parent(n).expect("a non-root joint has a joint parent");
-            let rel = world_of(p, &parent, &local, &mut world, 0)?.inverse()
-                * world_of(n, &parent, &local, &mut world, 0)?;
-            let (t, q) = rigid(rel, &format!("joint `{name}`"))?;
-            (t, q, Some(index_of[&p]))
-        };
-        let channels = if parent_index.is_none() {
-            vec![
-                Channel::Xposition,
-                Channel::Yposition,
-                Channel::Zposition,
-                Channel::Zrotation,
-                Channel::Xrotation,
-                Channel::Yrotation,
-            ]
-        } else {
-            vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation]
+        let (offset, rotation, parent_index) = match joint_parent {
+            None => (root_translation / unit_m, root_rotation.normalize(), None),
+            Some(p) => {
+                let rel = forest.world(p)?.inverse() * forest.world(n)?;
+                let (t, q) = rigid(rel, &format!("joint `{name}`"))?;
+                (t, q, Some(index_of[&p]))
+            }
         };
         out_joints.push(Joint {
             name,
             parent: parent_index,
             offset: offset.to_array(),
-            channels,
+            channels: rig_channels(parent_index.is_none()),
             end_site: None,
         });
         rest.push(rotation);
