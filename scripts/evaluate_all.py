@@ -108,15 +108,20 @@ def tables(args, rows):
         return e["report"]["ssm_correlation"] if len(e["report"]["segments"]) >= 3 else None
 
     print("\n### Expressing the music\n")
-    print("| track | segments | energy r matched | energy r random | SSM r report | SSM r BVH | "
+    print("| track | segments | energy r matched | energy r random | energy r, whole segments, "
+          "matched / random | energy variation matched / random | SSM r report | SSM r BVH | "
           "structure r matched | structure r random (3) | Mantel p | music SSMs agree | motion SSMs agree | styles |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, m, rs in rows:
         st = m.get("structure") or {}
         rst = [(r.get("structure") or {}).get("r") for r in rs]
         styles = sorted({s.get("style") or "mixed" for s in m["report"]["segments"]})
         print(f"| {name} | {len(m['report']['segments'])} | {fmt(m['energy_correlation'])} | "
-              f"{fmt(mean([r['energy_correlation'] for r in rs]))} | {fmt(report_ssm(m))} | "
+              f"{fmt(mean([r['energy_correlation'] for r in rs]))} | "
+              f"{fmt(m.get('energy_correlation_full'))} / "
+              f"{fmt(mean([r.get('energy_correlation_full') for r in rs]))} | "
+              f"{fmt(m.get('energy_variation'), 2)} / "
+              f"{fmt(mean([r.get('energy_variation') for r in rs]), 2)} | {fmt(report_ssm(m))} | "
               f"{fmt(m['ssm_correlation'])} | {fmt(st.get('r'))} | "
               f"{' '.join(fmt(x, 2) for x in rst)} | {fmt(st.get('mantel_p'))} | "
               f"{fmt(st.get('music_agreement'), 2)} | {fmt(st.get('motion_agreement'), 2)} | "
@@ -148,6 +153,8 @@ def tables(args, rows):
     summary("Bailando BAS excess", lambda e: e["bas_bailando_excess"])
     summary("phase concentration", lambda e: e["phase_concentration"])
     summary("energy r", lambda e: e["energy_correlation"])
+    summary("energy r, whole segments", lambda e: e.get("energy_correlation_full"))
+    summary("energy variation (CV of segment speed)", lambda e: e.get("energy_variation"))
     summary("SSM r, report", report_ssm)
     summary("SSM r, from the BVH", lambda e: e["ssm_correlation"])
     summary("structure r, other descriptors", lambda e: (e.get("structure") or {}).get("r"))

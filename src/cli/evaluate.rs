@@ -136,11 +136,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     println!(
         "SSM correlation (37 features) {}; structure on other descriptors {} (Mantel p {}); \
-         energy r {}",
+         energy r {} ({} over the whole 16-beat segments)",
         opt(e.ssm_correlation, 3),
         opt(e.structure.as_ref().map(|s| s.r), 3),
         opt(e.structure.as_ref().map(|s| s.mantel_p), 3),
-        opt(e.energy_correlation, 3)
+        opt(e.energy_correlation, 3),
+        opt(e.energy_correlation_full, 3)
     );
     println!(
         "seam jump ratio {}; jerk ratio {:.1}; foot skating {:.3}",

@@ -45,6 +45,14 @@ pub struct Evaluation {
     /// Pearson r over music segments between the music's mean RMS and the dance's mean
     /// joint speed; `None` with fewer than 3 segments.
     pub energy_correlation: Option<f64>,
+    /// The same over the whole 16-beat segments only: a song's shorter last segment holds
+    /// its fade-out or the silence after it, where a dance that stops with the music is
+    /// one point far from the others that can decide r alone.
+    pub energy_correlation_full: Option<f64>,
+    /// How much the dance's energy rises and falls: the coefficient of variation (standard
+    /// deviation over mean) of its mean joint speed over the whole 16-beat segments;
+    /// `None` with fewer than 3.
+    pub energy_variation: Option<f64>,
     /// Largest summed root-relative joint jerk of any frame over its 95th percentile.
     pub jerk_ratio: f64,
     /// Largest joint-velocity jump at a seam over the largest one elsewhere.
@@ -103,7 +111,9 @@ pub fn evaluate(
         beats: BeatScores::compute(&envelope, fps, &music.beats_s),
         ssm_correlation: ssm_correlation(&music_rows, &motion_rows),
         structure,
-        energy_correlation: energy_correlation(music, &envelope, joints, fps),
+        energy_correlation: energy_correlation(music, &envelope, joints, fps, false),
+        energy_correlation_full: energy_correlation(music, &envelope, joints, fps, true),
+        energy_variation: energy_variation(music, &envelope, joints, fps),
         jerk_ratio: jerk_ratio(&joint_positions, fps),
         seam_jump_ratio: seam_jump_ratio(&joint_positions, fps, seams_s),
         foot_skating,
@@ -151,17 +161,21 @@ fn ssm_correlation(music_rows: &[Vec<f64>], motion_rows: &[Vec<f64>]) -> Option<
     Some(crate::matching::ssm_correlation(&a, &b))
 }
 
-/// Pearson r over the music segments between the mean RMS (linear) and the dance's mean
-/// joint speed (`envelope` / joint count).
-pub fn energy_correlation(
+/// Per music segment (only the whole 16-beat ones when `full_only`): its mean RMS (linear)
+/// and the dance's mean joint speed over it (`envelope` / joint count).
+fn segment_energy(
     music: &MusicAnalysis,
     envelope: &[f64],
     joints: usize,
     fps: f64,
-) -> Option<f64> {
+    full_only: bool,
+) -> (Vec<f64>, Vec<f64>) {
     let mut loud = Vec::new();
     let mut speed = Vec::new();
-    for s in &music.segments {
+    let whole = |s: &&crate::music::MusicSegment| {
+        !full_only || s.beat_count == crate::music::BEATS_PER_SEGMENT
+    };
+    for s in music.segments.iter().filter(whole) {
         let a = ((s.start_s * fps).round() as usize).min(envelope.len());
         let b = ((s.end_s * fps).round() as usize).min(envelope.len());
         if b > a {
@@ -169,7 +183,37 @@ pub fn energy_correlation(
             speed.push(envelope[a..b].iter().sum::<f64>() / (b - a) as f64 / joints.max(1) as f64);
         }
     }
+    (loud, speed)
+}
+
+/// Pearson r over the music segments (only the whole 16-beat ones when `full_only`)
+/// between the mean RMS (linear) and the dance's mean joint speed.
+pub fn energy_correlation(
+    music: &MusicAnalysis,
+    envelope: &[f64],
+    joints: usize,
+    fps: f64,
+    full_only: bool,
+) -> Option<f64> {
+    let (loud, speed) = segment_energy(music, envelope, joints, fps, full_only);
     crate::matching::correlation::pearson(&loud, &speed)
+}
+
+/// [`Evaluation::energy_variation`].
+pub fn energy_variation(
+    music: &MusicAnalysis,
+    envelope: &[f64],
+    joints: usize,
+    fps: f64,
+) -> Option<f64> {
+    let (_, speed) = segment_energy(music, envelope, joints, fps, true);
+    if speed.len() < 3 {
+        return None;
+    }
+    let n = speed.len() as f64;
+    let mean = speed.iter().sum::<f64>() / n;
+    let sd = (speed.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (mean > 0.0).then(|| sd / mean)
 }
 
 /// Per frame, the summed root-relative joint jerk `Σ_j ‖Δ³(p_j − p_root)‖ · fps³`;
@@ -199,5 +243,92 @@ pub fn jerk_ratio(positions: &[Vec<DVec3>], fps: f64) -> f64 {
         max / p95
     } else {
         1.0
+    }
+}
+
+#[cfg(test)]
+mod energy_tests {
+    use super::*;
+    use crate::music::{MusicSegment, SegmentEnergy};
+
+    /// Segments of `beats` beats at 1 s per beat with these loudnesses (dB), one after
+    /// the other from 0.
+    fn song(parts: &[(usize, f64)]) -> MusicAnalysis {
+        let mut start = 0.0;
+        let mut first = 0;
+        let segments = parts
+            .iter()
+            .map(|&(beats, db)| {
+                let s = MusicSegment {
+                    start_s: start,
+                    end_s: start + beats as f64,
+                    first_beat: first,
+                    beat_count: beats,
+                    features: vec![0.0; 30],
+                    energy: SegmentEnergy {
+                        loudness_db: db,
+                        onset_mean: 0.0,
+                    },
+                };
+                start += beats as f64;
+                first += beats;
+                s
+            })
+            .collect();
+        MusicAnalysis {
+            duration_s: start,
+            sample_rate: crate::music::SAMPLE_RATE,
+            tempo_bpm: 60.0,
+            beats_s: (0..first).map(|b| b as f64).collect(),
+            beat_strengths: vec![1.0; first],
+            beats_continued: [0, 0],
+            sounding_s: None,
+            feature_names: Vec::new(),
+            segments,
+        }
+    }
+
+    /// An envelope at 10 fps holding `speed[k]` (summed over 2 joints) over segment k.
+    fn envelope(music: &MusicAnalysis, speed: &[f64]) -> Vec<f64> {
+        music
+            .segments
+            .iter()
+            .zip(speed)
+            .flat_map(|(s, &v)| {
+                std::iter::repeat(2.0 * v).take(((s.end_s - s.start_s) * 10.0) as usize)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_short_last_segment_counts_in_energy_r_but_not_over_whole_segments() {
+        // Louder segments danced faster, but the fade-out at the end danced fastest.
+        let m = song(&[
+            (16, -30.0),
+            (16, -20.0),
+            (16, -10.0),
+            (16, -25.0),
+            (4, -60.0),
+        ]);
+        let e = envelope(&m, &[1.0, 2.0, 3.0, 1.5, 8.0]);
+        let whole = energy_correlation(&m, &e, 2, 10.0, true).unwrap();
+        let all = energy_correlation(&m, &e, 2, 10.0, false).unwrap();
+        assert!(whole > 0.95, "{whole}");
+        assert!(all < 0.0, "{all}");
+    }
+
+    #[test]
+    fn energy_variation_is_the_spread_of_segment_speeds_over_their_mean() {
+        let m = song(&[(16, -20.0), (16, -20.0), (16, -20.0), (3, -20.0)]);
+        let flat = envelope(&m, &[2.0, 2.0, 2.0, 9.0]);
+        assert_eq!(energy_variation(&m, &flat, 2, 10.0), Some(0.0));
+        let varied = envelope(&m, &[1.0, 2.0, 3.0, 9.0]);
+        // Mean 2, sample standard deviation 1; the short last segment is left out.
+        let cv = energy_variation(&m, &varied, 2, 10.0).unwrap();
+        assert!((cv - 0.5).abs() < 1e-12, "{cv}");
+        assert_eq!(
+            energy_variation(&song(&[(16, -20.0), (16, -20.0)]), &varied, 2, 10.0),
+            None
+        );
     }
 }
