@@ -155,7 +155,8 @@ fn default_model_resolves_by_name_and_survives_reordering() {
     for p in &model.pairs {
         assert_eq!(music[p.music_feature], p.music_name);
         assert_eq!(motion[p.motion_feature], p.motion_name);
-        assert_eq!(p.slope, p.sign as f64 * 0.5);
+        assert_eq!(p.slope, p.sign as f64 * 1.0);
+        assert_eq!(p.r, p.sign as f64 * 0.5);
         assert_eq!(p.intercept, 0.0);
         assert!(!p.source.is_empty());
     }

@@ -2,8 +2,11 @@
 //! findings rather than learned (docs/correlation-model.md lists each pair,
 //! its source, and how far our features only approximate the published ones).
 //!
-//! On z-scored features a regression of strength r has slope r and intercept 0,
-//! so each pair gets slope = sign · r_assumed, intercept 0.
+//! Each pair is a target for the dance rather than a prediction: the window's motion
+//! feature, z-scored over the windows the song can use, should equal the music feature
+//! z-scored within the song (slope = sign · 1, intercept 0). A regression of strength r
+//! would have slope r and pull every window towards the library's mean, so the dance
+//! would follow the music at a fraction of the energy range it has.
 
 use super::correlation::{CorrelationModel, FeaturePair, PairKind};
 
@@ -13,6 +16,11 @@ pub const DEFAULT_MODEL_NAME: &str = "default";
 /// Assumed strength of every literature pair: the learning threshold, since the
 /// sources report direction and significance, not a value on our features.
 pub const ASSUMED_R: f64 = 0.5;
+
+/// Slope of every literature pair (times its sign): the dance's energy in units of what
+/// the song's windows span follows the music's in units of what the song spans
+/// (docs/correlation-model.md, "The default model").
+pub const TARGET_SLOPE: f64 = 1.0;
 
 const BURGER_PULSE: &str =
     "Burger, Thompson, Luck, Saarikallio & Toiviainen 2013, Front. Psychol. 4:183: clear pulses are \
@@ -82,7 +90,7 @@ pub fn default_model(music_names: &[&str], motion_names: &[&str]) -> Correlation
                 motion_name: motion.into(),
                 kind,
                 r: sign as f64 * ASSUMED_R,
-                slope: sign as f64 * ASSUMED_R,
+                slope: sign as f64 * TARGET_SLOPE,
                 intercept: 0.0,
                 source: source.into(),
                 sign,
@@ -92,7 +100,7 @@ pub fn default_model(music_names: &[&str], motion_names: &[&str]) -> Correlation
     CorrelationModel {
         name: DEFAULT_MODEL_NAME.into(),
         provenance: format!(
-            "literature defaults (docs/correlation-model.md): slope = sign x {ASSUMED_R} on z-scored features"
+            "literature defaults (docs/correlation-model.md): slope = sign x {TARGET_SLOPE} on z-scored features, assumed r = sign x {ASSUMED_R}"
         ),
         pairs,
     }

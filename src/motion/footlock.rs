@@ -168,11 +168,14 @@ pub fn lock_feet_near(
     for (l, w) in legs.iter().zip(&world) {
         let ankles_m: Vec<DVec3> = w.iter().map(|x| x.ankle_p * unit_m).collect();
         let mut intervals = contacts(&ankles_m, ground, fps, opts);
-        if let Some(near) = near {
-            intervals.retain(|&(s, e)| near.iter().any(|&(a, b)| s <= b && e >= a));
-        }
+        let shifts = match near {
+            Some(near) => {
+                intervals.retain(|&(s, e)| near.iter().any(|&(a, b)| s <= b && e >= a));
+                seam_shifts(&ankles_m, &intervals, near, fps, opts)
+            }
+            None => shifts(&ankles_m, &intervals, fps, opts),
+        };
         report.intervals += intervals.len();
-        let shifts = shifts(&ankles_m, &intervals, fps, opts);
         // Bend axis in the thigh's frame, kept for frames where the leg is straight.
         let mut bend_local = DVec3::X;
         for (f, x) in w.iter().enumerate() {
@@ -366,6 +369,87 @@ fn shifts(
         .collect()
 }
 
+/// Ankle shifts that take out what a blend slides a planted foot, and nothing else: in a
+/// contact `(s, e)` that a blend window `(a, b)` overlaps, the foot is held where it
+/// stands at one end of the blend, and the shorter side of the contact moves rigidly by
+/// the blend's slide, so the foot joins the longer side with no slide; that side, and
+/// every frame outside the contact but for the ramp, keeps its own motion. A constant
+/// offset leaves the leg's speed as it was, so the body's speed minima, the accents
+/// pinned to the beats, stay where the warp put them (scaling the foot's own movement
+/// over the whole contact, as [`shifts`] does for a whole clip, moved them). A contact
+/// with more than one blend in it falls back to [`shifts`].
+fn seam_shifts(
+    ankles: &[DVec3],
+    intervals: &[(usize, usize)],
+    near: &[(usize, usize)],
+    fps: f64,
+    opts: &FootLockOptions,
+) -> Vec<DVec3> {
+    let n = ankles.len();
+    let flat = |d: DVec3| DVec3::new(d.x, 0.0, d.z);
+    let ramp = (opts.ramp_s * fps).round().max(0.0) as usize;
+    let mut pull = vec![DVec3::ZERO; n];
+    let mut weight = vec![0.0; n];
+    let mut crowded = Vec::new();
+    for &(s, e) in intervals {
+        let inside: Vec<(usize, usize)> = near
+            .iter()
+            .filter(|&&(a, b)| s <= b && e >= a)
+            .map(|&(a, b)| (a.max(s), b.min(e)))
+            .collect();
+        let [(a, b)] = inside[..] else {
+            crowded.push((s, e));
+            continue;
+        };
+        let slide = flat(ankles[b.min(n - 1)] - ankles[a.min(n - 1)]);
+        // Keep the longer side as it is; the blend holds the foot where that side has it.
+        let keep_after = e - b >= a - s;
+        let goal = |f: usize| -> DVec3 {
+            let here = flat(ankles[f]);
+            match (keep_after, f) {
+                (true, f) if f >= b => here,
+                (true, f) if f >= a => flat(ankles[b]),
+                (true, _) => here + slide,
+                (false, f) if f <= a => here,
+                (false, f) if f <= b => flat(ankles[a]),
+                (false, _) => here - slide,
+            }
+        };
+        let lo = s.saturating_sub(ramp);
+        let hi = (e + ramp).min(n - 1);
+        for f in lo..=hi {
+            let out = if f < s { s - f } else { f.saturating_sub(e) };
+            let w = blend_weight(out as f64 / (ramp + 1) as f64);
+            // Outside the contact the ramp carries the moved side's offset, fading.
+            let offset = goal(f.clamp(s, e)) - flat(ankles[f.clamp(s, e)]);
+            pull[f] += offset * w;
+            weight[f] += w;
+        }
+    }
+    let mut out: Vec<DVec3> = pull
+        .iter()
+        .zip(&weight)
+        .map(|(&p, &w)| p / w.max(1.0))
+        .collect();
+    if !crowded.is_empty() {
+        for (f, d) in shifts(ankles, &crowded, fps, opts).into_iter().enumerate() {
+            if d != DVec3::ZERO {
+                out[f] = d;
+            }
+        }
+    }
+    out.iter()
+        .map(|&d| {
+            let l = d.length();
+            if l > opts.max_shift_m {
+                d * (opts.max_shift_m / l)
+            } else {
+                d
+            }
+        })
+        .collect()
+}
+
 /// Analytic two-bone IK. Returns world-space delta rotations `(thigh about the hip, shin
 /// about the knee)` that bring the ankle to `target` (or as close as the leg reaches:
 /// the hip-ankle distance is kept strictly between fully folded and fully stretched).
@@ -418,6 +502,59 @@ pub fn two_bone_ik(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A planted foot that creeps along z and, in a blend over frames 40–50, slides 8 cm
+    /// along x from where one run plants it to where the next does.
+    fn blended_contact() -> Vec<DVec3> {
+        (0..80)
+            .map(|f| {
+                let x = 0.08 * ((f as f64 - 40.0) / 10.0).clamp(0.0, 1.0);
+                DVec3::new(x, 0.0, 0.002 * f as f64)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_seam_lock_takes_out_the_blends_slide_and_keeps_the_foots_own_motion() {
+        let ankles = blended_contact();
+        let opts = FootLockOptions::default();
+        let d = seam_shifts(&ankles, &[(10, 69)], &[(40, 50)], 30.0, &opts);
+        let locked: Vec<DVec3> = ankles.iter().zip(&d).map(|(a, s)| *a + *s).collect();
+        // The longer side, before the blend (30 frames against 19), is left as it is.
+        for f in 10..=40 {
+            assert!(d[f].length() < 1e-12, "frame {f}: {:?}", d[f]);
+        }
+        // The shorter side moves rigidly back by the blend's slide (8 cm along x and the
+        // 2 cm it crept meanwhile): its own creep is kept exactly.
+        for f in 50..=69 {
+            assert!(
+                (d[f] - DVec3::new(-0.08, 0.0, -0.02)).length() < 1e-12,
+                "frame {f}"
+            );
+        }
+        // No horizontal slide through the blend but the foot's own creep: at most that.
+        for f in 10..69 {
+            let step = locked[f + 1] - locked[f];
+            assert!(
+                step.x.abs() < 1e-12 && step.z.abs() <= 0.002 + 1e-12,
+                "frame {f}: {step:?}"
+            );
+        }
+        // After the contact the offset fades out over the ramp, and is gone beyond it;
+        // before it nothing moves.
+        assert!(d[72].length() > 0.0 && d[72].length() < 0.08);
+        assert!(d[79].length() < 1e-12 && d[5].length() < 1e-12);
+    }
+
+    #[test]
+    fn the_whole_clip_lock_scales_the_foots_motion_over_the_contact() {
+        // What the seam lock avoids: the creep scaling changes the foot's speed far from
+        // the blend, where nothing slid.
+        let ankles = blended_contact();
+        let opts = FootLockOptions::default();
+        let d = shifts(&ankles, &[(10, 69)], 30.0, &opts);
+        assert!(d[65].length() > 0.01, "{:?}", d[65]);
+    }
 
     fn check(hip: DVec3, knee: DVec3, ankle: DVec3, target: DVec3) -> DVec3 {
         let (dh, dk) = two_bone_ik(hip, knee, ankle, target, DVec3::X).unwrap();
