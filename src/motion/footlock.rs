@@ -289,11 +289,10 @@ fn contacts(
     opts: &FootLockOptions,
 ) -> Vec<(usize, usize)> {
     let n = ankles.len();
-    let flat = |d: DVec3| (d.x * d.x + d.z * d.z).sqrt();
     let on: Vec<bool> = (0..n)
         .map(|i| {
             let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            let speed = flat(ankles[b] - ankles[a]) * fps / (b - a).max(1) as f64;
+            let speed = flat(ankles[b] - ankles[a]).length() * fps / (b - a).max(1) as f64;
             ankles[i].y - ground <= opts.contact_height_m && speed <= opts.contact_speed_m_s
         })
         .collect();
@@ -327,11 +326,7 @@ fn shifts(
     fps: f64,
     opts: &FootLockOptions,
 ) -> Vec<DVec3> {
-    let n = ankles.len();
-    let flat = |d: DVec3| DVec3::new(d.x, 0.0, d.z);
-    let ramp = (opts.ramp_s * fps).round().max(0.0) as usize;
-    let mut pull = vec![DVec3::ZERO; n];
-    let mut weight = vec![0.0; n];
+    let mut pulls = Pulls::new(ankles.len(), fps, opts);
     for &(s, e) in intervals {
         let count = (e - s + 1) as f64;
         let lock = flat(ankles[s..=e].iter().copied().sum::<DVec3>() / count);
@@ -345,20 +340,65 @@ fn shifts(
             1.0
         };
         let target = |f: usize| lock + (flat(ankles[f]) - lock) * keep;
-        let lo = s.saturating_sub(ramp);
-        let hi = (e + ramp).min(n - 1);
-        for f in lo..=hi {
-            let out = if f < s { s - f } else { f.saturating_sub(e) };
-            let w = blend_weight(out as f64 / (ramp + 1) as f64);
-            let goal = target(f.clamp(s, e));
-            pull[f] += (goal - flat(ankles[f])) * w;
-            weight[f] += w;
+        pulls.add(s, e, |f| target(f.clamp(s, e)) - flat(ankles[f]));
+    }
+    pulls.shifts(opts)
+}
+
+/// The horizontal part of `d`.
+fn flat(d: DVec3) -> DVec3 {
+    DVec3::new(d.x, 0.0, d.z)
+}
+
+/// Per frame, the pulls of the contacts on the ankle, each weighted 1 inside its contact
+/// and fading with the blend weight over the ramps around it.
+struct Pulls {
+    pull: Vec<DVec3>,
+    weight: Vec<f64>,
+    ramp: usize,
+}
+
+impl Pulls {
+    fn new(frames: usize, fps: f64, opts: &FootLockOptions) -> Pulls {
+        Pulls {
+            pull: vec![DVec3::ZERO; frames],
+            weight: vec![0.0; frames],
+            ramp: (opts.ramp_s * fps).round().max(0.0) as usize,
         }
     }
-    pull.iter()
-        .zip(&weight)
-        .map(|(&p, &w)| {
-            let d = p / w.max(1.0);
+
+    /// Adds the pull `offset(f)` of contact `(s, e)` over it and its ramps.
+    fn add(&mut self, s: usize, e: usize, offset: impl Fn(usize) -> DVec3) {
+        let n = self.pull.len();
+        let lo = s.saturating_sub(self.ramp);
+        let hi = (e + self.ramp).min(n - 1);
+        for f in lo..=hi {
+            let out = if f < s { s - f } else { f.saturating_sub(e) };
+            let w = blend_weight(out as f64 / (self.ramp + 1) as f64);
+            self.pull[f] += offset(f) * w;
+            self.weight[f] += w;
+        }
+    }
+
+    /// The weighted mean pull per frame, uncapped.
+    fn means(&self) -> Vec<DVec3> {
+        self.pull
+            .iter()
+            .zip(&self.weight)
+            .map(|(&p, &w)| p / w.max(1.0))
+            .collect()
+    }
+
+    fn shifts(&self, opts: &FootLockOptions) -> Vec<DVec3> {
+        cap(self.means(), opts)
+    }
+}
+
+/// Every shift no longer than `max_shift_m`.
+fn cap(shifts: Vec<DVec3>, opts: &FootLockOptions) -> Vec<DVec3> {
+    shifts
+        .into_iter()
+        .map(|d| {
             let l = d.length();
             if l > opts.max_shift_m {
                 d * (opts.max_shift_m / l)
@@ -386,10 +426,7 @@ fn seam_shifts(
     opts: &FootLockOptions,
 ) -> Vec<DVec3> {
     let n = ankles.len();
-    let flat = |d: DVec3| DVec3::new(d.x, 0.0, d.z);
-    let ramp = (opts.ramp_s * fps).round().max(0.0) as usize;
-    let mut pull = vec![DVec3::ZERO; n];
-    let mut weight = vec![0.0; n];
+    let mut pulls = Pulls::new(n, fps, opts);
     let mut crowded = Vec::new();
     for &(s, e) in intervals {
         let inside: Vec<(usize, usize)> = near
@@ -415,22 +452,13 @@ fn seam_shifts(
                 (false, _) => here - slide,
             }
         };
-        let lo = s.saturating_sub(ramp);
-        let hi = (e + ramp).min(n - 1);
-        for f in lo..=hi {
-            let out = if f < s { s - f } else { f.saturating_sub(e) };
-            let w = blend_weight(out as f64 / (ramp + 1) as f64);
-            // Outside the contact the ramp carries the moved side's offset, fading.
-            let offset = goal(f.clamp(s, e)) - flat(ankles[f.clamp(s, e)]);
-            pull[f] += offset * w;
-            weight[f] += w;
-        }
+        // Outside the contact the ramp carries the moved side's offset, fading.
+        pulls.add(s, e, |f| {
+            let c = f.clamp(s, e);
+            goal(c) - flat(ankles[c])
+        });
     }
-    let mut out: Vec<DVec3> = pull
-        .iter()
-        .zip(&weight)
-        .map(|(&p, &w)| p / w.max(1.0))
-        .collect();
+    let mut out = pulls.means();
     if !crowded.is_empty() {
         for (f, d) in shifts(ankles, &crowded, fps, opts).into_iter().enumerate() {
             if d != DVec3::ZERO {
@@ -438,16 +466,7 @@ fn seam_shifts(
             }
         }
     }
-    out.iter()
-        .map(|&d| {
-            let l = d.length();
-            if l > opts.max_shift_m {
-                d * (opts.max_shift_m / l)
-            } else {
-                d
-            }
-        })
-        .collect()
+    cap(out, opts)
 }
 
 /// Analytic two-bone IK. Returns world-space delta rotations `(thigh about the hip, shin
