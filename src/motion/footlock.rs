@@ -133,7 +133,31 @@ pub fn lock_feet_near(
         return skip("no leg is a thigh-shin-foot chain with three rotation channels each");
     }
 
-    // World poses of the legs in every frame.
+    let world = leg_poses(&plan, &legs, values, cc);
+    let Some(ground) = ground_height(&world, unit_m) else {
+        return skip("no finite ankle positions");
+    };
+
+    let mut report = FootLockReport::default();
+    for (l, w) in legs.iter().zip(&world) {
+        let ankles_m: Vec<DVec3> = w.iter().map(|x| x.ankle_p * unit_m).collect();
+        let mut intervals = contacts(&ankles_m, ground, fps, opts);
+        let shifts = match near {
+            Some(near) => {
+                intervals.retain(|&(s, e)| near.iter().any(|&(a, b)| s <= b && e >= a));
+                seam_shifts(&ankles_m, &intervals, near, fps, opts)
+            }
+            None => shifts(&ankles_m, &intervals, fps, opts),
+        };
+        report.intervals += intervals.len();
+        report.adjusted_frames += move_ankles(skeleton, l, w, &shifts, unit_m, values, cc);
+    }
+    report
+}
+
+/// World poses of the legs in every frame of `values` (`cc` channels a frame).
+fn leg_poses(plan: &FkPlan, legs: &[Leg], values: &[f64], cc: usize) -> Vec<Vec<LegFrame>> {
+    let frames = values.len() / cc;
     let (mut pos, mut rot) = (Vec::new(), Vec::new());
     let mut world: Vec<Vec<LegFrame>> = vec![Vec::with_capacity(frames); legs.len()];
     for f in 0..frames {
@@ -152,75 +176,80 @@ pub fn lock_feet_near(
             });
         }
     }
-    // The ground as the evaluation sees it: 1st percentile of both ankles' heights.
+    world
+}
+
+/// The ground as the evaluation sees it: 1st percentile of both ankles' heights, metres
+/// (None without a finite one).
+fn ground_height(world: &[Vec<LegFrame>], unit_m: f64) -> Option<f64> {
     let mut heights: Vec<f64> = world
         .iter()
         .flat_map(|w| w.iter().map(|x| x.ankle_p.y * unit_m))
         .filter(|h| h.is_finite())
         .collect();
     if heights.is_empty() {
-        return skip("no finite ankle positions");
+        return None;
     }
     heights.sort_by(f64::total_cmp);
-    let ground = heights[heights.len() / 100];
+    Some(heights[heights.len() / 100])
+}
 
-    let mut report = FootLockReport::default();
-    for (l, w) in legs.iter().zip(&world) {
-        let ankles_m: Vec<DVec3> = w.iter().map(|x| x.ankle_p * unit_m).collect();
-        let mut intervals = contacts(&ankles_m, ground, fps, opts);
-        let shifts = match near {
-            Some(near) => {
-                intervals.retain(|&(s, e)| near.iter().any(|&(a, b)| s <= b && e >= a));
-                seam_shifts(&ankles_m, &intervals, near, fps, opts)
-            }
-            None => shifts(&ankles_m, &intervals, fps, opts),
-        };
-        report.intervals += intervals.len();
-        // Bend axis in the thigh's frame, kept for frames where the leg is straight.
-        let mut bend_local = DVec3::X;
-        for (f, x) in w.iter().enumerate() {
-            let (u, v) = (x.hip_p - x.knee_p, x.ankle_p - x.knee_p);
-            let n = u.cross(v);
-            if n.length() > 1e-3 * u.length() * v.length() {
-                bend_local = x.hip_r.inverse() * n.normalize();
-            }
-            let d = shifts[f] / unit_m;
-            if d.length_squared() < 1e-18 {
-                continue;
-            }
-            let target = x.ankle_p + d;
-            let Some((dh, dk)) =
-                two_bone_ik(x.hip_p, x.knee_p, x.ankle_p, target, x.hip_r * bend_local)
-            else {
-                continue;
-            };
-            // New local rotations: the thigh turns by dh about the hip and the shin by dk
-            // about the knee (world deltas); the foot keeps its world orientation.
-            let hip_l = x.hip_parent_r.inverse() * dh * x.hip_r;
-            let knee_l = x.knee_parent_r.inverse() * dk * x.knee_r;
-            let ankle_l = (dh * dk * x.ankle_parent_r).inverse() * x.ankle_r;
-            let frame = &mut values[f * cc..(f + 1) * cc];
-            let mut written = [[0.0; 3]; 3];
-            let mut ok = true;
-            for (k, (q, joint)) in [(hip_l, l.hip), (knee_l, l.knee), (ankle_l, l.ankle)]
-                .into_iter()
-                .enumerate()
-            {
-                written[k] = euler_for_channels(q.normalize(), &skeleton.joints[joint].channels);
-                ok &= written[k].iter().all(|a| a.is_finite());
-            }
-            if !ok {
-                continue;
-            }
-            for (k, idx) in l.rot_channels.iter().enumerate() {
-                for (c, &i) in idx.iter().enumerate() {
-                    frame[i] = written[k][c];
-                }
-            }
-            report.adjusted_frames += 1;
+/// Moves leg `l`'s ankle by `shifts` (metres, per frame) with two-bone IK, the foot keeping
+/// its world orientation; returns the frames changed.
+fn move_ankles(
+    skeleton: &Skeleton,
+    l: &Leg,
+    w: &[LegFrame],
+    shifts: &[DVec3],
+    unit_m: f64,
+    values: &mut [f64],
+    cc: usize,
+) -> usize {
+    let mut adjusted = 0;
+    // Bend axis in the thigh's frame, kept for frames where the leg is straight.
+    let mut bend_local = DVec3::X;
+    for (f, x) in w.iter().enumerate() {
+        let (u, v) = (x.hip_p - x.knee_p, x.ankle_p - x.knee_p);
+        let n = u.cross(v);
+        if n.length() > 1e-3 * u.length() * v.length() {
+            bend_local = x.hip_r.inverse() * n.normalize();
         }
+        let d = shifts[f] / unit_m;
+        if d.length_squared() < 1e-18 {
+            continue;
+        }
+        let target = x.ankle_p + d;
+        let Some((dh, dk)) =
+            two_bone_ik(x.hip_p, x.knee_p, x.ankle_p, target, x.hip_r * bend_local)
+        else {
+            continue;
+        };
+        // New local rotations: the thigh turns by dh about the hip and the shin by dk
+        // about the knee (world deltas); the foot keeps its world orientation.
+        let hip_l = x.hip_parent_r.inverse() * dh * x.hip_r;
+        let knee_l = x.knee_parent_r.inverse() * dk * x.knee_r;
+        let ankle_l = (dh * dk * x.ankle_parent_r).inverse() * x.ankle_r;
+        let frame = &mut values[f * cc..(f + 1) * cc];
+        let mut written = [[0.0; 3]; 3];
+        let mut ok = true;
+        for (k, (q, joint)) in [(hip_l, l.hip), (knee_l, l.knee), (ankle_l, l.ankle)]
+            .into_iter()
+            .enumerate()
+        {
+            written[k] = euler_for_channels(q.normalize(), &skeleton.joints[joint].channels);
+            ok &= written[k].iter().all(|a| a.is_finite());
+        }
+        if !ok {
+            continue;
+        }
+        for (k, idx) in l.rot_channels.iter().enumerate() {
+            for (c, &i) in idx.iter().enumerate() {
+                frame[i] = written[k][c];
+            }
+        }
+        adjusted += 1;
     }
-    report
+    adjusted
 }
 
 /// The leg's chain, when the shin hangs below the thigh, the foot below the shin and

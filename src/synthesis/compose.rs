@@ -379,18 +379,7 @@ pub fn synthesize(
     let plan = FkPlan::new(src.skeleton);
     let slots = slots_of(src, segments)?;
     let runs = build_runs(src, segments, &slots, opts)?;
-    let blends: Vec<Blend> = (0..runs.len())
-        .map(|r| {
-            if r == 0 {
-                Blend {
-                    from: f64::NEG_INFINITY,
-                    to: f64::NEG_INFINITY,
-                }
-            } else {
-                blend_window(src, &runs, &slots, r, opts.blend_s)
-            }
-        })
-        .collect();
+    let blends = blends_into(src, &runs, &slots, opts.blend_s);
     let seams: Vec<f64> = runs.iter().skip(1).map(|r| r.start_s).collect();
     let pose_of = |r: usize, t: f64| {
         let run = &runs[r];
@@ -460,25 +449,7 @@ pub fn synthesize(
         prev = Some((r, speed));
     }
     if let Some(fl) = &opts.foot_lock {
-        // The clips' own feet were cleaned at ingest and a time warp keeps a planted foot
-        // planted: only the blends put two differently placed feet together.
-        let near: Vec<(usize, usize)> = blends
-            .iter()
-            .skip(1)
-            .filter(|b| b.to > b.from)
-            .map(|b| {
-                let a = ((b.from * fps).floor().max(0.0)) as usize;
-                (a, ((b.to * fps).ceil().max(0.0)) as usize)
-            })
-            .collect();
-        lock_feet_near(
-            src.skeleton,
-            src.real_unit_m,
-            fps,
-            &mut values,
-            fl,
-            Some(&near),
-        );
+        lock_feet_at_blends(src, &blends, fps, &mut values, fl);
     }
     let placements = placements(src, segments, &slots, &runs, duration_s);
     Ok(Dance {
@@ -489,6 +460,44 @@ pub fn synthesize(
         placements,
         warp: report,
     })
+}
+
+/// The blend into each run (none into the first).
+fn blends_into(src: &Source<'_>, runs: &[Run], slots: &[Slot], blend_s: f64) -> Vec<Blend> {
+    (0..runs.len())
+        .map(|r| {
+            if r == 0 {
+                Blend {
+                    from: f64::NEG_INFINITY,
+                    to: f64::NEG_INFINITY,
+                }
+            } else {
+                blend_window(src, runs, slots, r, blend_s)
+            }
+        })
+        .collect()
+}
+
+/// Foot locking where the blends are. The clips' own feet were cleaned at ingest and a
+/// time warp keeps a planted foot planted: only the blends put two differently placed feet
+/// together.
+fn lock_feet_at_blends(
+    src: &Source<'_>,
+    blends: &[Blend],
+    fps: f64,
+    values: &mut [f64],
+    fl: &FootLockOptions,
+) {
+    let near: Vec<(usize, usize)> = blends
+        .iter()
+        .skip(1)
+        .filter(|b| b.to > b.from)
+        .map(|b| {
+            let a = ((b.from * fps).floor().max(0.0)) as usize;
+            (a, ((b.to * fps).ceil().max(0.0)) as usize)
+        })
+        .collect();
+    lock_feet_near(src.skeleton, src.real_unit_m, fps, values, fl, Some(&near));
 }
 
 fn placements(
