@@ -169,6 +169,11 @@ pub const CORRELATION_WEIGHT: f64 = 2.0;
 /// whose every accent falls between the beats costs what a mean deviation of one standard
 /// deviation on every correlation pair costs (docs/matching.md).
 pub const BEAT_WEIGHT: f64 = CORRELATION_WEIGHT;
+/// Weight of the style prior (`matching::MatchOptions::style_weight`): per segment, a
+/// window of a style with `e` times the windows of the song's smallest style costs
+/// `STYLE_WEIGHT · ln e`, so that how much of a style the library holds does not decide the
+/// dance's style (docs/matching.md, "Style prior"; docs/evaluation.md measures it).
+pub const STYLE_WEIGHT: f64 = 0.75;
 /// Beam of the search: wide, with at most two states per last window, so that the
 /// states kept differ in the window they end on (both terms need choice).
 pub const BEAM_WIDTH: usize = 1000;
@@ -242,6 +247,7 @@ pub fn plan(
         &crate::matching::MatchOptions {
             correlation_weight: CORRELATION_WEIGHT,
             beat_weight: BEAT_WEIGHT,
+            style_weight: STYLE_WEIGHT,
             diversity: CANDIDATE_DIVERSITY,
             beam_width: BEAM_WIDTH,
             per_node: PER_NODE,

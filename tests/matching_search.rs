@@ -1,11 +1,11 @@
 //! Beam search against exhaustive search, plus the choose_path contract.
 
-use dancegraph::generate::Strategy;
+use dancegraph::generate::{self, Strategy};
 use dancegraph::graph::{Edge, MotionGraph, Node};
 use dancegraph::matching::exhaustive::exhaustive_search;
 use dancegraph::matching::{
-    beam_search, choose_path, default_model, search, ssm, BeamOptions, CorrelationModel,
-    MatchError, MatchOptions, MotionSpace,
+    beam_search, choose_path, default_model, search, ssm, style_prior, BeamOptions,
+    CorrelationModel, MatchError, MatchOptions, MotionSpace,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -362,6 +362,7 @@ fn beat_term_avoids_windows_whose_accents_miss_the_beat() {
             &music,
             &music,
             off_beat,
+            &[],
             &none,
             Strategy::Matched,
             0,
@@ -393,6 +394,7 @@ fn beat_term_avoids_windows_whose_accents_miss_the_beat() {
         &music,
         &music,
         &[],
+        &[],
         &none,
         Strategy::Random,
         0,
@@ -409,6 +411,89 @@ fn beat_term_avoids_windows_whose_accents_miss_the_beat() {
         &space,
         &music,
         &music,
+        &[0.0; 3],
+        &[],
+        &none,
+        Strategy::Matched,
+        0,
+        &opts,
+    );
+    assert!(matches!(short, Err(MatchError::InvalidGraph(_))));
+}
+
+/// Where two styles offer windows of equal worth, the style with nine times the windows
+/// wins most segments on numbers alone (the best of many lies closer to any target); the
+/// style prior lets the smaller style in. Absent with one style.
+#[test]
+fn the_style_prior_keeps_the_larger_style_from_winning_on_numbers() {
+    let (n, small) = (200, 20);
+    let none = CorrelationModel {
+        name: "none".into(),
+        provenance: String::new(),
+        pairs: vec![],
+    };
+    let share_small = |style_weight: f64| {
+        let (mut hits, mut total) = (0usize, 0usize);
+        for seed in 0..12 {
+            let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+            let mut g = graph(&mut rng, n, 8);
+            for (i, node) in g.nodes.iter_mut().enumerate() {
+                node.style = Some(if i < small { "small" } else { "large" }.into());
+            }
+            let nodes: Vec<usize> = (0..n).collect();
+            let prior = style_prior(&g, &nodes);
+            assert!((prior[n - 1] - 9f64.ln()).abs() < 1e-12 && prior[0] == 0.0);
+            let space = MotionSpace::new(&g, 1 << 20).unwrap();
+            let music = rows(&mut rng, 8, 30);
+            let opts = MatchOptions {
+                style_weight,
+                ..MatchOptions::default()
+            };
+            let path = search(
+                &space,
+                &music,
+                &music,
+                &[],
+                &prior,
+                &none,
+                Strategy::Matched,
+                0,
+                &opts,
+            )
+            .unwrap()
+            .path;
+            hits += path.iter().filter(|&&i| i < small).count();
+            total += path.len();
+        }
+        hits as f64 / total as f64
+    };
+    let without = share_small(0.0);
+    let with = share_small(generate::STYLE_WEIGHT);
+    // Without: about the small style's share of the windows (0.1), far from half.
+    assert!(without < 0.25, "without the prior: {without}");
+    // With: the small style is no longer a rare pick. How far the prior moves the choice
+    // depends on how much the other terms tell the windows apart: on these featureless
+    // windows, far (docs/matching.md, "Style prior").
+    assert!(
+        with > 0.25 && with > 3.0 * without,
+        "with the prior: {with}"
+    );
+    // One style: no prior at all.
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let g = graph(&mut rng, 10, 3);
+    assert!(style_prior(&g, &(0..10).collect::<Vec<_>>()).is_empty());
+    // Priors for the wrong number of windows are refused.
+    let space = MotionSpace::new(&g, 0).unwrap();
+    let music = rows(&mut rng, 4, 30);
+    let opts = MatchOptions {
+        style_weight: 1.0,
+        ..MatchOptions::default()
+    };
+    let short = search(
+        &space,
+        &music,
+        &music,
+        &[],
         &[0.0; 3],
         &none,
         Strategy::Matched,

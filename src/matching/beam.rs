@@ -17,7 +17,8 @@ use super::space::MotionSpace;
 pub struct Candidate {
     pub path: Vec<usize>,
     pub ssm_difference: f64,
-    /// What the search minimised: C_S / S + the extra cost (C_S alone without one).
+    /// What the search minimised: C_S / (S(S−1)·var M^music) + the extra cost (C_S alone
+    /// without one).
     pub search_cost: f64,
 }
 
@@ -172,8 +173,8 @@ pub fn beam_search(
     beam_search_with(space, music_ssm, segments, None, opts)
 }
 
-/// [`beam_search`] minimising `C_S / S + Σ_t extra(t, prev, node)` instead of C_S alone
-/// (the SSM term scaled by the length so both grow alike); candidates are kept within
+/// [`beam_search`] minimising `C_S / (S(S−1)·var M^music) + Σ_t extra(t, prev, node)`
+/// instead of C_S alone (the SSM term made dimensionless, below); candidates are kept within
 /// `threshold` of the best of that, and still report their Eq. 8 difference.
 pub fn beam_search_with(
     space: &MotionSpace,

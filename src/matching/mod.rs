@@ -22,7 +22,7 @@ pub use beam::{beam_search, beam_search_with, BeamOptions, Candidate, StepCost};
 pub use correlation::{learn, CorrelationModel, ExamplePair, FeaturePair, PairKind};
 pub use default_model::default_model;
 pub use normalize::FeatureStats;
-pub use song::{match_song, song_graph, SongFilter, SongGraph, SongMatch, SongMusic};
+pub use song::{match_song, song_graph, style_prior, SongFilter, SongGraph, SongMatch, SongMusic};
 pub use space::{MotionSpace, DEFAULT_CACHE_BYTES};
 pub use ssm::{ssm, ssm_correlation, ssm_difference};
 
@@ -58,6 +58,10 @@ pub struct MatchOptions {
     /// Weight of the off-beat term inside the search and in step 2: the mean share of the
     /// path's accents that no beat can take (`graph::on_beat`); 0 leaves it out.
     pub beat_weight: f64,
+    /// Weight of the style prior inside the search and in step 2: per segment, the
+    /// window's cost in nats for the share of the offered windows its style holds
+    /// (`song::style_prior`); 0 leaves it out, and a song graph of one style has none.
+    pub style_weight: f64,
     /// Candidates differ from each other in at least this fraction of segments.
     pub diversity: f64,
     /// Use rayon inside the search.
@@ -77,6 +81,7 @@ impl Default for MatchOptions {
             cache_bytes: space::DEFAULT_CACHE_BYTES,
             correlation_weight: 0.0,
             beat_weight: 0.0,
+            style_weight: 0.0,
             diversity: b.diversity,
             parallel: b.parallel,
             cancel: b.cancel,
@@ -116,6 +121,9 @@ impl MatchOptions {
         }
         if !(self.beat_weight.is_finite() && self.beat_weight >= 0.0) {
             return bad("beat_weight must be a finite number >= 0");
+        }
+        if !(self.style_weight.is_finite() && self.style_weight >= 0.0) {
+            return bad("style_weight must be a finite number >= 0");
         }
         if !(0.0..=1.0).contains(&self.diversity) {
             return bad("diversity must be within 0..=1");
@@ -236,11 +244,12 @@ pub fn choose_path_in(
         return Err(MatchError::NoSegments);
     }
     let music = normalize::normalise_music(music_features, music_stats.0, music_stats.1)?;
-    search(space, &music, &music, &[], model, strategy, seed, opts)
+    search(space, &music, &music, &[], &[], model, strategy, seed, opts)
 }
 
 /// What the search adds to the SSM term for putting a node at a segment: the correlation
-/// deviation (Eq. 12) and the share of the node's accents that will miss the beat.
+/// deviation (Eq. 12), the share of the node's accents that will miss the beat, and the
+/// node's style prior.
 struct Deviation<'a> {
     model: &'a CorrelationModel,
     music: &'a [Vec<f64>],
@@ -249,20 +258,27 @@ struct Deviation<'a> {
     /// Per local node, with its weight (already divided by the segment count).
     off_beat: &'a [f64],
     beat_weight: f64,
+    /// Per local node, the style prior in nats (empty: none), and its weight (already
+    /// divided by the segment count).
+    prior: &'a [f64],
+    style_weight: f64,
 }
 
 impl Deviation<'_> {
-    /// The beat term of a node (0 where off-beat shares are not known).
-    fn beat(&self, node: usize) -> f64 {
-        self.off_beat
+    /// The beat term and the style prior of a node (0 where they are not known): what a
+    /// node costs wherever it is put.
+    fn node(&self, node: usize) -> f64 {
+        let beat = self
+            .off_beat
             .get(node)
-            .map_or(0.0, |s| self.beat_weight * s)
+            .map_or(0.0, |s| self.beat_weight * s);
+        beat + self.prior.get(node).map_or(0.0, |p| self.style_weight * p)
     }
 }
 
 impl StepCost for Deviation<'_> {
     fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64 {
-        let beat = self.beat(node);
+        let beat = self.node(node);
         if self.weight == 0.0 {
             return beat;
         }
@@ -310,13 +326,14 @@ fn diversity(paths: &[&[usize]]) -> f64 {
 
 /// Both steps on normalised music: `music` (segments × 30) for the SSM, `correlates`
 /// (segments × the model's music features) for Eq. 12, `off_beat` (per node of `space`,
-/// or empty) for the beat term.
+/// or empty) for the beat term, `prior` (per node, in nats, or empty) for the style prior.
 #[allow(clippy::too_many_arguments)]
 pub fn search(
     space: &MotionSpace,
     music: &[Vec<f64>],
     correlates: &[Vec<f64>],
     off_beat: &[f64],
+    prior: &[f64],
     model: &CorrelationModel,
     strategy: Strategy,
     seed: u64,
@@ -332,6 +349,13 @@ pub fn search(
             "{} nodes but {} off-beat shares",
             space.len(),
             off_beat.len()
+        )));
+    }
+    if !prior.is_empty() && prior.len() != space.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} nodes but {} style priors",
+            space.len(),
+            prior.len()
         )));
     }
     let segments = music.len();
@@ -370,6 +394,7 @@ pub fn search(
             // segment.
             let correlate = opts.correlation_weight > 0.0 && !model.pairs.is_empty();
             let beat = opts.beat_weight > 0.0 && !off_beat.is_empty();
+            let styled = opts.style_weight > 0.0 && !prior.is_empty();
             let cost = Deviation {
                 model,
                 music: correlates,
@@ -381,8 +406,10 @@ pub fn search(
                 },
                 off_beat: if beat { off_beat } else { &[] },
                 beat_weight: opts.beat_weight / segments as f64,
+                prior: if styled { prior } else { &[] },
+                style_weight: opts.style_weight / segments as f64,
             };
-            let extra: Option<&dyn StepCost> = (correlate || beat).then_some(&cost);
+            let extra: Option<&dyn StepCost> = (correlate || beat || styled).then_some(&cost);
             let found = beam_search_with(space, &music_ssm, segments, extra, &opts.beam());
             opts.cancel.check()?;
             if found.is_empty() {
@@ -390,10 +417,10 @@ pub fn search(
             }
             let count = found.len();
             let spread = diversity(&found.iter().map(|c| c.path.as_slice()).collect::<Vec<_>>());
-            // Step 2: the smallest deviation wins (plus the beat term when there is one,
-            // on the search's scale, so that step 2 does not undo it); ties go to the
-            // better search cost (the candidates come best first), so the choice is
-            // deterministic.
+            // Step 2: the smallest deviation wins (plus the beat term and the style prior
+            // when there are, on the search's scale, so that step 2 does not undo them);
+            // ties go to the better search cost (the candidates come best first), so the
+            // choice is deterministic.
             let per_pair = 1.0 / (segments as f64 * model.pairs.len().max(1) as f64);
             let deviation_weight = if correlate {
                 opts.correlation_weight * per_pair
@@ -402,7 +429,7 @@ pub fn search(
             };
             let step2 = |path: &[usize]| {
                 let d = model.deviation(correlates, &motion_rows(path)) * deviation_weight;
-                d + path.iter().map(|&i| cost.beat(i)).sum::<f64>()
+                d + path.iter().map(|&i| cost.node(i)).sum::<f64>()
             };
             let (rank, best) = found
                 .into_iter()

@@ -54,6 +54,8 @@ pub struct SongGraph {
     pub band: (f64, f64),
     /// Share of each local node's accents that will miss the beat (empty: not known).
     pub off_beat: Vec<f64>,
+    /// Style prior of each local node in nats ([`style_prior`]; empty: one style).
+    pub prior: Vec<f64>,
 }
 
 impl SongGraph {
@@ -218,6 +220,7 @@ pub fn song_graph(
         // On the same scale as the rest, so the last row compares with the others.
         space = space.with_last(last.iter().map(|r| stats.normalise(r)).collect())?;
     }
+    let prior = style_prior(graph, &nodes);
     Ok(SongGraph {
         nodes,
         speeds,
@@ -225,7 +228,32 @@ pub fn song_graph(
         space,
         band,
         off_beat,
+        prior,
     })
+}
+
+/// The style prior of each local node, in nats: `ln(n_s / n_min)`, `n_s` the windows the
+/// song graph offers of the node's style (windows across styles are a group of their own)
+/// and `n_min` those of its smallest group; empty when one group has them all.
+///
+/// A style prior uniform over the styles, then over each style's windows, gives a window
+/// `P = 1 / (K·n_s)`; against the prior uniform over all `N` windows the search had, that
+/// costs `ln(K·n_s / N)`, the same for every path up to the constant removed here. Without
+/// it the style with most windows wins on numbers alone: the best of many windows lies
+/// closer to any target than the best of a few (docs/matching.md, "Style prior").
+pub fn style_prior(graph: &MotionGraph, nodes: &[usize]) -> Vec<f64> {
+    let mut counts = std::collections::BTreeMap::<Option<&str>, usize>::new();
+    for &g in nodes {
+        *counts.entry(graph.nodes[g].style.as_deref()).or_default() += 1;
+    }
+    if counts.len() < 2 {
+        return Vec::new();
+    }
+    let min = counts.values().copied().min().unwrap_or(1) as f64;
+    nodes
+        .iter()
+        .map(|&g| (counts[&graph.nodes[g].style.as_deref()] as f64 / min).ln())
+        .collect()
 }
 
 /// Node `g`'s `features` as rendered at playback speed `speed`.
@@ -335,6 +363,7 @@ pub fn match_song(
         &z,
         &correlates,
         &song.off_beat,
+        &song.prior,
         model,
         strategy,
         seed,
