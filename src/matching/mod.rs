@@ -278,9 +278,9 @@ impl Deviation<'_> {
 
 impl StepCost for Deviation<'_> {
     fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64 {
-        let beat = self.node(node);
+        let fixed = self.node(node);
         if self.weight == 0.0 {
-            return beat;
+            return fixed;
         }
         let y = self.space.features_at(node, t + 1 == self.music.len());
         let x = &self.music[t];
@@ -297,7 +297,7 @@ impl StepCost for Deviation<'_> {
                 }
             }
         }
-        self.weight * d + beat
+        self.weight * d + fixed
     }
 }
 
