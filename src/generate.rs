@@ -295,6 +295,8 @@ pub struct Report {
     pub duration_s: f64,
     /// Where the music sounds; the dance holds still before and after (`warp.held_s`).
     pub sounding_s: Option<[f64; 2]>,
+    /// The silences inside the song where the dance holds still too.
+    pub pauses_s: Vec<[f64; 2]>,
     /// The style asked for (`null`: any).
     pub style: Option<String>,
     pub library: String,
@@ -414,6 +416,7 @@ fn report(
         tempo_bpm: music.tempo_bpm,
         duration_s: music.duration_s,
         sounding_s: music.sounding_s,
+        pauses_s: music.pauses_s.clone(),
         style: opts.style.clone(),
         library: library.name.clone(),
         library_version: library.version,
@@ -501,7 +504,8 @@ pub fn generate_with(
             music.sounding_s,
             music.duration_s,
             60.0 / music.tempo_bpm,
-        ),
+        )
+        .with_pauses(&music.pauses_s),
         ..synthesis.clone()
     };
     let source = crate::synthesis::Source {

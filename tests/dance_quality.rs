@@ -492,6 +492,89 @@ fn the_dance_waits_for_the_music_and_stops_with_it() {
     }
 }
 
+/// A song that stops for 4 s in the middle (a break of true silence): the dance runs out
+/// after the last sound, holds still, comes in again over the beat before the music does
+/// and dances on the beat after it, without a jump, for `matched` and `random` alike.
+#[test]
+fn the_dance_holds_still_where_the_music_stops_and_comes_in_with_it() {
+    let y = dancegraph::music::decode_mono(
+        &std::fs::read(common::fixture("music/mirror_30s.ogg")).unwrap(),
+        &Default::default(),
+    )
+    .unwrap();
+    let rate = dancegraph::music::SAMPLE_RATE as usize;
+    let (cut, gap) = (14 * rate, 4 * rate);
+    let bytes = common::wav(rate as u32, (y.len() + gap) as f64 / rate as f64, |i| {
+        let v = match i {
+            i if i < cut => y[i],
+            i if i < cut + gap => 0.0,
+            i => y.get(i - gap).copied().unwrap_or(0.0),
+        };
+        (v.clamp(-1.0, 1.0) * 32767.0) as i16
+    });
+    let y = dancegraph::music::decode_mono(&bytes, &Default::default()).unwrap();
+    let m = dancegraph::music::analyze_samples(&y).unwrap();
+    // The silence is found where it is (to within a frame of 2048 samples either side).
+    assert_eq!(m.pauses_s.len(), 1, "{:?}", m.pauses_s);
+    let [p, q] = m.pauses_s[0];
+    assert!(
+        (p - 14.0).abs() < 0.1 && (q - 18.0).abs() < 0.1,
+        "pause {p}..{q}"
+    );
+    // The beat goes on through it: segments stay 16 beats.
+    assert!(m.beats_s.iter().any(|&b| b > p + 0.5 && b < q - 0.5));
+    let ease = (60.0 / m.tempo_bpm).clamp(0.3, 1.0);
+    let lib = library();
+    for strategy in [Strategy::Matched, Strategy::Random] {
+        let (clip, report) = dance(
+            &bytes,
+            &GenerateOptions {
+                strategy,
+                ..Default::default()
+            },
+        );
+        let pts = fk::clip_positions_m(&clip, lib.unit_m);
+        let joints = lib.skeleton.joints.len();
+        let e = summed_speed(&pts, joints, clip.fps());
+        let at = |t: f64| (t * clip.fps()) as usize;
+        let mean = |r: std::ops::Range<usize>| e[r.clone()].iter().sum::<f64>() / r.len() as f64;
+        let moving = mean(at(1.0)..at(p));
+        let after = mean(at(q)..at(q + 4.0));
+        let still = e[at(p + ease) + 2..at(q - ease)]
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max);
+        assert!(
+            moving > 0.5 && after > 0.5 * moving && still < 1e-3 * moving,
+            "{strategy:?}: summed joint speed {moving} before the pause, {still} held, \
+             {after} after"
+        );
+        // Coming in is no faster than the dance itself: the largest summed joint speed
+        // from the end of the hold to a beat after the music is back stays within the
+        // largest of the music before the pause.
+        let fastest = |r: std::ops::Range<usize>| e[r].iter().cloned().fold(0.0, f64::max);
+        let coming_in = fastest(at(q - ease)..at(q + ease));
+        assert!(
+            coming_in <= fastest(at(1.0)..at(p)),
+            "{strategy:?}: {coming_in} coming in against {} dancing",
+            fastest(at(1.0)..at(p))
+        );
+        let held_s = report["warp"]["held_s"].as_f64().unwrap();
+        assert!(
+            (held_s - (q - p - 2.0 * ease)).abs() < 0.05,
+            "{strategy:?}: held {held_s} s, pause {p}..{q}, ease {ease}"
+        );
+        assert_eq!(report["pauses_s"].as_array().unwrap().len(), 1);
+        let ev = evaluate(&m, &y, &clip);
+        assert!(
+            ev.beats.bas_aist_excess > 0.25,
+            "{strategy:?}: {:?}",
+            ev.beats
+        );
+        assert!(ev.jerk_ratio < 5.0, "{strategy:?}: jerk {}", ev.jerk_ratio);
+    }
+}
+
 /// Every style of the bundled library is in the graph, and a style asked for is the only
 /// one danced.
 #[test]

@@ -29,6 +29,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         a.segments.len(),
         music::BEATS_PER_SEGMENT
     );
+    for [from, to] in &a.pauses_s {
+        println!("pause: silent {from:.1}-{to:.1} s, the dance holds still");
+    }
     if let Some(last) = a.segments.last() {
         if last.beat_count < music::BEATS_PER_SEGMENT {
             println!(

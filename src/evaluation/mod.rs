@@ -283,6 +283,7 @@ mod energy_tests {
             beat_strengths: vec![1.0; first],
             beats_continued: [0, 0],
             sounding_s: None,
+            pauses_s: Vec::new(),
             feature_names: Vec::new(),
             segments,
         }

@@ -67,6 +67,11 @@ pub struct MusicAnalysis {
     /// stored before it was measured.
     #[serde(default)]
     pub sounding_s: Option<[f64; 2]>,
+    /// `[start, end]`, seconds, of every silence inside the song of at least
+    /// `sound::MIN_PAUSE_S` (a stop or a break): the beat goes on through it, the dance
+    /// holds still (`synthesis::rest`). Empty in analyses stored before it was measured.
+    #[serde(default)]
+    pub pauses_s: Vec<[f64; 2]>,
     pub feature_names: Vec<String>,
     pub segments: Vec<MusicSegment>,
 }
@@ -358,6 +363,15 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
             (first_sound as f64 * hop_s).min(duration_s),
             (last_sound as f64 * hop_s).min(duration_s),
         ]),
+        pauses_s: sound::pauses(&timbral.rms, (sound::MIN_PAUSE_S / hop_s).ceil() as usize)
+            .into_iter()
+            .map(|(a, b)| {
+                [
+                    (a as f64 * hop_s).min(duration_s),
+                    (b as f64 * hop_s).min(duration_s),
+                ]
+            })
+            .collect(),
         beats_s,
         feature_names: feature_names().iter().map(|s| s.to_string()).collect(),
         segments,

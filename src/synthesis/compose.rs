@@ -65,8 +65,8 @@ pub struct WarpReport {
     /// the playback limits (docs/synthesis.md, "Time warp").
     pub released_pins: usize,
     /// Seconds the dance holds still because the song is silent there (before the music
-    /// starts and after it ends; `rest.rs`). The speeds above leave those frames out, and
-    /// the eases into and out of rest.
+    /// starts, after it ends and in its pauses; `rest.rs`). The speeds above leave those
+    /// frames out, and the eases into and out of rest.
     pub held_s: f64,
 }
 
@@ -407,10 +407,7 @@ pub fn synthesize(
     // Per blend (by the run it leads into): each joint's rotation from the old pose to the
     // new one on the previous frame, so the blend keeps turning the same way round.
     let mut turns: Vec<Option<Vec<DQuat>>> = vec![None; runs.len()];
-    for i in 0..frames {
-        opts.cancel.check()?;
-        // The dance's own clock: the music's while it sounds, held where it is silent.
-        let (t, rate) = opts.rest.dance_time(i as f64 / fps);
+    let composed = |t: f64, turns: &mut [Option<Vec<DQuat>>]| {
         let r = seams.partition_point(|&s| s <= t);
         let mut pose = pose_of(r, t);
         // Inside the blend into run r (it may start on the seam) or into run r + 1 (it may
@@ -432,6 +429,27 @@ pub fn synthesize(
             };
             pose = before.blend_continuing(&after, blend_weight(u), &mut turns[into]);
         }
+        (r, pose)
+    };
+    let (held, shifts) = pauses_held(&opts.rest, |t| composed(t, &mut vec![None; runs.len()]).1);
+    let mut pause_turns = None;
+    for i in 0..frames {
+        opts.cancel.check()?;
+        // The dance's own clock: the music's while it sounds, held where it is silent.
+        let music_t = i as f64 / fps;
+        let (t, rate) = opts.rest.dance_time(music_t);
+        let (r, mut pose) = composed(t, &mut turns);
+        let entered = opts.rest.pauses_entered(music_t);
+        if entered > 0 {
+            pose.place(&shifts[entered], 1.0);
+        }
+        // Coming in after a pause: from the pose held through it.
+        match opts.rest.coming_in(music_t) {
+            Some((k, weight)) => {
+                pose = held[k].blend_continuing(&pose, weight, &mut pause_turns);
+            }
+            None => pause_turns = None,
+        }
         pose.to_channels(src.skeleton, &mut values);
         if rate < 1.0 {
             // Resting or easing: not the clips' playback speed the limits are about.
@@ -449,7 +467,7 @@ pub fn synthesize(
         prev = Some((r, speed));
     }
     if let Some(fl) = &opts.foot_lock {
-        lock_feet_at_blends(src, &blends, fps, &mut values, fl);
+        lock_feet_at_blends(src, &blends, &opts.rest, fps, &mut values, fl);
     }
     let placements = placements(src, segments, &slots, &runs, duration_s);
     Ok(Dance {
@@ -478,19 +496,66 @@ fn blends_into(src: &Source<'_>, runs: &[Run], slots: &[Slot], blend_s: f64) -> 
         .collect()
 }
 
+/// The pose held through each pause of `rest` (`composed` gives the dance's pose at a
+/// dance time), and the floor placement of the dance after each: `shifts[k]` places the
+/// dance once it has come in from `k` pauses. The dance after pause `k` is turned and moved
+/// on the floor so that the pose it comes in from stands where the held pose stands, facing
+/// the same way: the blend between them then changes the body's posture, not its place.
+fn pauses_held(rest: &Rest, composed: impl Fn(f64) -> Pose) -> (Vec<Pose>, Vec<FloorAlignment>) {
+    let mut held = Vec::with_capacity(rest.pauses.len());
+    let mut shifts = vec![FloorAlignment::IDENTITY];
+    for p in &rest.pauses {
+        let mut a = composed(p.held_at());
+        a.place(&shifts[shifts.len() - 1], 1.0);
+        let b = composed(p.comes_in_from());
+        shifts.push(onto(&a, &b));
+        held.push(a);
+    }
+    (held, shifts)
+}
+
+/// The floor move (in the poses' units) that puts `b`'s root where `a`'s is on the floor,
+/// facing `a`'s way.
+fn onto(a: &Pose, b: &Pose) -> FloorAlignment {
+    // The root's turn about the vertical: the twist of its rotation about Y.
+    let heading = |p: &Pose| {
+        let q = p.rotations[0];
+        2.0 * q.y.atan2(q.w)
+    };
+    let theta = heading(a) - heading(b);
+    let turned = FloorAlignment {
+        theta,
+        dx: 0.0,
+        dz: 0.0,
+    }
+    .apply(b.translations[0].to_array());
+    FloorAlignment {
+        theta,
+        dx: a.translations[0].x - turned[0],
+        dz: a.translations[0].z - turned[2],
+    }
+}
+
 /// Foot locking where the blends are. The clips' own feet were cleaned at ingest and a
 /// time warp keeps a planted foot planted: only the blends put two differently placed feet
-/// together.
+/// together (at the seams, and where the dance comes in from a pause's held pose).
 fn lock_feet_at_blends(
     src: &Source<'_>,
     blends: &[Blend],
+    rest: &Rest,
     fps: f64,
     values: &mut [f64],
     fl: &FootLockOptions,
 ) {
+    let coming_in = rest.pauses.iter().map(|p| Blend {
+        from: p.to_s - p.ease_s,
+        to: p.to_s,
+    });
     let near: Vec<(usize, usize)> = blends
         .iter()
         .skip(1)
+        .copied()
+        .chain(coming_in)
         .filter(|b| b.to > b.from)
         .map(|b| {
             let a = ((b.from * fps).floor().max(0.0)) as usize;
