@@ -129,15 +129,21 @@ fn esc(s: &str) -> String {
         .replace('\n', "\\n")
 }
 
-pub async fn get_metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
-    let mut out = String::new();
-    let _ = writeln!(
+/// A metric family's `# HELP` and `# TYPE` lines.
+fn family(out: &mut String, name: &str, kind: &str, help: &str) {
+    let _ = writeln!(out, "# HELP {name} {help}");
+    let _ = writeln!(out, "# TYPE {name} {kind}");
+}
+
+/// Requests by method, route and status, and their latency by route.
+fn http_metrics(out: &mut String, metrics: &Metrics) {
+    family(
         out,
-        "# HELP dancegraph_http_requests_total HTTP requests by method, route and status."
+        "dancegraph_http_requests_total",
+        "counter",
+        "HTTP requests by method, route and status.",
     );
-    let _ = writeln!(out, "# TYPE dancegraph_http_requests_total counter");
-    for ((m, r, s), n) in state
-        .metrics
+    for ((m, r, s), n) in metrics
         .requests
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -149,16 +155,13 @@ pub async fn get_metrics(State(state): State<AppState>) -> Result<Response, ApiE
             esc(r)
         );
     }
-    let _ = writeln!(
+    family(
         out,
-        "# HELP dancegraph_http_request_duration_seconds Request latency by route."
+        "dancegraph_http_request_duration_seconds",
+        "histogram",
+        "Request latency by route.",
     );
-    let _ = writeln!(
-        out,
-        "# TYPE dancegraph_http_request_duration_seconds histogram"
-    );
-    for (r, h) in state
-        .metrics
+    for (r, h) in metrics
         .latency
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -187,11 +190,16 @@ pub async fn get_metrics(State(state): State<AppState>) -> Result<Response, ApiE
             h.count
         );
     }
-    let _ = writeln!(
+}
+
+/// Jobs, the queue, the pipeline's stages, storage and the library in service.
+async fn job_metrics(out: &mut String, state: &AppState) -> Result<(), ApiError> {
+    family(
         out,
-        "# HELP dancegraph_job_runs_started_total Job runs this process started."
+        "dancegraph_job_runs_started_total",
+        "counter",
+        "Job runs this process started.",
     );
-    let _ = writeln!(out, "# TYPE dancegraph_job_runs_started_total counter");
     let _ = writeln!(
         out,
         "dancegraph_job_runs_started_total {}",
@@ -200,57 +208,73 @@ pub async fn get_metrics(State(state): State<AppState>) -> Result<Response, ApiE
             .runs_started
             .load(std::sync::atomic::Ordering::Relaxed)
     );
-    let _ = writeln!(
+    family(
         out,
-        "# HELP dancegraph_storage_writable 1 while the database can be written."
+        "dancegraph_storage_writable",
+        "gauge",
+        "1 while the database can be written.",
     );
-    let _ = writeln!(out, "# TYPE dancegraph_storage_writable gauge");
     let _ = writeln!(
         out,
         "dancegraph_storage_writable {}",
         u8::from(state.jobs.storage.is_writable())
     );
-    let _ = writeln!(out, "# HELP dancegraph_jobs Jobs in the database by state.");
-    let _ = writeln!(out, "# TYPE dancegraph_jobs gauge");
+    family(
+        out,
+        "dancegraph_jobs",
+        "gauge",
+        "Jobs in the database by state.",
+    );
     for (st, n) in crate::jobs::db::counts_by_state(&state.pool).await? {
         let _ = writeln!(out, "dancegraph_jobs{{state=\"{}\"}} {n}", st.as_str());
     }
-    let _ = writeln!(
+    family(
         out,
-        "# HELP dancegraph_queue_depth Jobs waiting for a worker."
+        "dancegraph_queue_depth",
+        "gauge",
+        "Jobs waiting for a worker.",
     );
-    let _ = writeln!(out, "# TYPE dancegraph_queue_depth gauge");
     let _ = writeln!(
         out,
         "dancegraph_queue_depth {}",
         state.jobs.queue_depth().await?
     );
-    let _ = writeln!(
+    family(
         out,
-        "# HELP dancegraph_queue_capacity Jobs that may wait before submissions are refused."
+        "dancegraph_queue_capacity",
+        "gauge",
+        "Jobs that may wait before submissions are refused.",
     );
-    let _ = writeln!(out, "# TYPE dancegraph_queue_capacity gauge");
     let _ = writeln!(out, "dancegraph_queue_capacity {}", state.jobs.capacity());
-    let _ = writeln!(
+    family(
         out,
-        "# HELP dancegraph_stage_seconds Wall time spent in each pipeline stage."
+        "dancegraph_stage_seconds",
+        "summary",
+        "Wall time spent in each pipeline stage.",
     );
-    let _ = writeln!(out, "# TYPE dancegraph_stage_seconds summary");
     for (stage, sum, n) in state.jobs.stages.snapshot() {
         let s = esc(&stage);
         let _ = writeln!(out, "dancegraph_stage_seconds_sum{{stage=\"{s}\"}} {sum}");
         let _ = writeln!(out, "dancegraph_stage_seconds_count{{stage=\"{s}\"}} {n}");
     }
-    let _ = writeln!(
+    family(
         out,
-        "# HELP dancegraph_library_version Version of the motion library in service (-1: none)."
+        "dancegraph_library_version",
+        "gauge",
+        "Version of the motion library in service (-1: none).",
     );
-    let _ = writeln!(out, "# TYPE dancegraph_library_version gauge");
     let _ = writeln!(
         out,
         "dancegraph_library_version {}",
         state.library.loaded_version().unwrap_or(-1)
     );
+    Ok(())
+}
+
+pub async fn get_metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
+    let mut out = String::new();
+    http_metrics(&mut out, &state.metrics);
+    job_metrics(&mut out, &state).await?;
     Ok((
         [(
             header::CONTENT_TYPE,
