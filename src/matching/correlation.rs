@@ -252,28 +252,7 @@ pub fn learn_with_names(
         model.provenance = "learned from 0 example pairs".into();
         return model;
     };
-    let usable: Vec<&ExamplePair> = pairs
-        .iter()
-        .enumerate()
-        .filter(|(k, p)| {
-            let ok = !p.music.is_empty()
-                && p.music.len() == p.motion.len()
-                && p.music
-                    .iter()
-                    .all(|r| r.len() == dm && r.iter().all(|v| v.is_finite()))
-                && p.motion
-                    .iter()
-                    .all(|r| r.len() == dv && r.iter().all(|v| v.is_finite()));
-            if !ok {
-                tracing::warn!(
-                    example = k,
-                    "example pair skipped: segment counts, lengths or values are invalid"
-                );
-            }
-            ok
-        })
-        .map(|(_, p)| p)
-        .collect();
+    let usable = usable_pairs(pairs, dm, dv);
     let music_rows: Vec<Vec<f64>> = usable
         .iter()
         .flat_map(|p| p.music.iter().cloned())
@@ -317,20 +296,71 @@ pub fn learn_with_names(
     };
     let mdelta: Vec<Vec<f64>> = mcol.iter().map(deltas).collect();
     let vdelta: Vec<Vec<f64>> = vcol.iter().map(deltas).collect();
+    let source = format!(
+        "learned: {} example pairs, {segments} segments",
+        usable.len()
+    );
+    let names = [music_names, motion_names];
+    let found = correlated_pairs(
+        [&mcol, &vcol],
+        [&mdelta, &vdelta],
+        threshold,
+        names,
+        &source,
+    );
+    model.pairs = found;
+    model
+}
+
+/// The example pairs that can be learned from: as many music as motion segments, every
+/// row `dm` (music) or `dv` (motion) long, every value finite. The others are skipped with
+/// a warning.
+fn usable_pairs(pairs: &[ExamplePair], dm: usize, dv: usize) -> Vec<&ExamplePair> {
+    pairs
+        .iter()
+        .enumerate()
+        .filter(|(k, p)| {
+            let ok = !p.music.is_empty()
+                && p.music.len() == p.motion.len()
+                && p.music
+                    .iter()
+                    .all(|r| r.len() == dm && r.iter().all(|v| v.is_finite()))
+                && p.motion
+                    .iter()
+                    .all(|r| r.len() == dv && r.iter().all(|v| v.is_finite()));
+            if !ok {
+                tracing::warn!(
+                    example = k,
+                    "example pair skipped: segment counts, lengths or values are invalid"
+                );
+            }
+            ok
+        })
+        .map(|(_, p)| p)
+        .collect()
+}
+
+/// Every (music i, motion j) whose Pearson r over the levels (`levels`: music columns,
+/// motion columns) or over the consecutive changes (`deltas`) reaches `threshold` in
+/// magnitude, with its least-squares line.
+fn correlated_pairs(
+    levels: [&[Vec<f64>]; 2],
+    deltas: [&[Vec<f64>]; 2],
+    threshold: f64,
+    names: [&[&str]; 2],
+    source: &str,
+) -> Vec<FeaturePair> {
     let name = |names: &[&str], prefix: &str, i: usize| {
         names
             .get(i)
             .map_or(format!("{prefix}_{i}"), |s| s.to_string())
     };
-    let source = format!(
-        "learned: {} example pairs, {segments} segments",
-        usable.len()
-    );
-    let found: Vec<FeaturePair> = (0..dm)
+    let ([mcol, vcol], [mdelta, vdelta]) = (levels, deltas);
+    (0..mcol.len())
         .into_par_iter()
         .flat_map_iter(|i| {
             let mut out = Vec::new();
-            for j in 0..dv {
+            for j in 0..vcol.len() {
                 for (kind, x, y) in [
                     (PairKind::Level, &mcol[i], &vcol[j]),
                     (PairKind::Delta, &mdelta[i], &vdelta[j]),
@@ -345,22 +375,20 @@ pub fn learn_with_names(
                     out.push(FeaturePair {
                         music_feature: i,
                         motion_feature: j,
-                        music_name: name(music_names, "music", i),
-                        motion_name: name(motion_names, "motion", j),
+                        music_name: name(names[0], "music", i),
+                        motion_name: name(names[1], "motion", j),
                         kind,
                         r,
                         slope,
                         intercept,
-                        source: source.clone(),
+                        source: source.to_string(),
                         sign: if r < 0.0 { -1 } else { 1 },
                     });
                 }
             }
             out
         })
-        .collect();
-    model.pairs = found;
-    model
+        .collect()
 }
 
 #[cfg(test)]
