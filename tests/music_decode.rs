@@ -207,3 +207,36 @@ fn error_codes_are_snake_case_and_distinct() {
         .iter()
         .all(|c| c.chars().all(|ch| ch.is_ascii_lowercase() || ch == '_')));
 }
+
+/// A stereo 16-bit WAV is mixed to the mean of its two channels, each sample scaled as
+/// symphonia scales 16-bit integers (`v / 32768`).
+#[test]
+fn a_stereo_integer_file_is_mixed_to_the_mean_of_its_channels() {
+    let (rate, n) = (22_050u32, 22_050usize);
+    let left = |i: usize| ((i % 200) as i32 * 300 - 30_000) as i16;
+    let right = |i: usize| (((i * 7) % 300) as i32 * 200 - 29_000) as i16;
+    let mut wav = Vec::new();
+    let data_len = (n * 4) as u32;
+    wav.extend_from_slice(b"RIFF");
+    wav.extend_from_slice(&(36 + data_len).to_le_bytes());
+    wav.extend_from_slice(b"WAVEfmt ");
+    wav.extend_from_slice(&16u32.to_le_bytes());
+    wav.extend_from_slice(&1u16.to_le_bytes()); // PCM
+    wav.extend_from_slice(&2u16.to_le_bytes()); // two channels
+    wav.extend_from_slice(&rate.to_le_bytes());
+    wav.extend_from_slice(&(rate * 4).to_le_bytes());
+    wav.extend_from_slice(&4u16.to_le_bytes());
+    wav.extend_from_slice(&16u16.to_le_bytes());
+    wav.extend_from_slice(b"data");
+    wav.extend_from_slice(&data_len.to_le_bytes());
+    for i in 0..n {
+        wav.extend_from_slice(&left(i).to_le_bytes());
+        wav.extend_from_slice(&right(i).to_le_bytes());
+    }
+    let d = decode::decode(&wav, &Limits::default()).unwrap();
+    assert_eq!((d.sample_rate, d.channels, d.samples.len()), (rate, 2, n));
+    for (i, &v) in d.samples.iter().enumerate() {
+        let expected = (left(i) as f32 / 32768.0 + right(i) as f32 / 32768.0) * 0.5;
+        assert!((v - expected).abs() < 1e-7, "sample {i}: {v} against {expected}");
+    }
+}

@@ -8,11 +8,13 @@ use std::io::Cursor;
 
 use symphonia::core::audio::{AudioBufferRef, SampleBuffer, SignalSpec};
 use symphonia::core::codecs::{self, CodecParameters, CodecType, Decoder, DecoderOptions};
+use symphonia::core::conv::FromSample;
 use symphonia::core::errors::Error as SymError;
 use symphonia::core::formats::{FormatOptions, FormatReader, Track};
 use symphonia::core::io::MediaSourceStream;
 use symphonia::core::meta::MetadataOptions;
 use symphonia::core::probe::Hint;
+use symphonia::core::sample::Sample;
 
 use super::{Limits, MusicError};
 
@@ -309,6 +311,27 @@ impl Mono {
         Ok(ch)
     }
 
+    /// Append the mono mix of `planes` (one per channel, `ch` of them): the mean of the
+    /// channels, summed in channel order.
+    fn mix<S: Sample>(&mut self, planes: &[&[S]], ch: usize)
+    where
+        f32: FromSample<S>,
+    {
+        let start = self.samples.len();
+        self.samples
+            .extend(planes[0].iter().map(|&v| f32::from_sample(v)));
+        if ch > 1 {
+            let scale = 1.0 / ch as f32;
+            let mixed = &mut self.samples[start..];
+            for p in &planes[1..] {
+                for (m, &v) in mixed.iter_mut().zip(p.iter()) {
+                    *m += f32::from_sample(v);
+                }
+            }
+            mixed.iter_mut().for_each(|m| *m *= scale);
+        }
+    }
+
     fn push(
         &mut self,
         buf: AudioBufferRef<'_>,
@@ -320,23 +343,15 @@ impl Mono {
         }
         let ch = self.set_spec(&spec)?;
         self.reserve(buf.frames())?;
-        // Float planes (Vorbis, AAC, MP3) are mixed straight from the decoder's buffer.
-        if let AudioBufferRef::F32(planar) = &buf {
-            let planes = planar.planes();
-            let planes = planes.planes();
-            let start = self.samples.len();
-            self.samples.extend_from_slice(planes[0]);
-            if ch > 1 {
-                let scale = 1.0 / ch as f32;
-                let mixed = &mut self.samples[start..];
-                for p in &planes[1..] {
-                    for (m, v) in mixed.iter_mut().zip(p.iter()) {
-                        *m += v;
-                    }
-                }
-                mixed.iter_mut().for_each(|m| *m *= scale);
-            }
-            return Ok(());
+        // Planes of the common sample formats (float from Vorbis, AAC and MP3; 16-, 24-
+        // and 32-bit integers from WAV and FLAC) are mixed straight from the decoder's
+        // buffer, each sample converted as symphonia converts it.
+        match &buf {
+            AudioBufferRef::F32(b) => return Ok(self.mix(b.planes().planes(), ch)),
+            AudioBufferRef::S16(b) => return Ok(self.mix(b.planes().planes(), ch)),
+            AudioBufferRef::S24(b) => return Ok(self.mix(b.planes().planes(), ch)),
+            AudioBufferRef::S32(b) => return Ok(self.mix(b.planes().planes(), ch)),
+            _ => {}
         }
         // The decoder's own buffer capacity, already bounded by the codec.
         let need = buf.capacity() as u64;
