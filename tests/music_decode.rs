@@ -237,6 +237,9 @@ fn a_stereo_integer_file_is_mixed_to_the_mean_of_its_channels() {
     assert_eq!((d.sample_rate, d.channels, d.samples.len()), (rate, 2, n));
     for (i, &v) in d.samples.iter().enumerate() {
         let expected = (left(i) as f32 / 32768.0 + right(i) as f32 / 32768.0) * 0.5;
-        assert!((v - expected).abs() < 1e-7, "sample {i}: {v} against {expected}");
+        assert!(
+            (v - expected).abs() < 1e-7,
+            "sample {i}: {v} against {expected}"
+        );
     }
 }

@@ -347,10 +347,22 @@ impl Mono {
         // and 32-bit integers from WAV and FLAC) are mixed straight from the decoder's
         // buffer, each sample converted as symphonia converts it.
         match &buf {
-            AudioBufferRef::F32(b) => return Ok(self.mix(b.planes().planes(), ch)),
-            AudioBufferRef::S16(b) => return Ok(self.mix(b.planes().planes(), ch)),
-            AudioBufferRef::S24(b) => return Ok(self.mix(b.planes().planes(), ch)),
-            AudioBufferRef::S32(b) => return Ok(self.mix(b.planes().planes(), ch)),
+            AudioBufferRef::F32(b) => {
+                self.mix(b.planes().planes(), ch);
+                return Ok(());
+            }
+            AudioBufferRef::S16(b) => {
+                self.mix(b.planes().planes(), ch);
+                return Ok(());
+            }
+            AudioBufferRef::S24(b) => {
+                self.mix(b.planes().planes(), ch);
+                return Ok(());
+            }
+            AudioBufferRef::S32(b) => {
+                self.mix(b.planes().planes(), ch);
+                return Ok(());
+            }
             _ => {}
         }
         // The decoder's own buffer capacity, already bounded by the codec.

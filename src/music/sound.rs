@@ -88,7 +88,7 @@ mod tests {
     fn a_quiet_song_is_measured_against_its_own_loudness() {
         // The whole song at −60 dBFS with a hiss 50 dB under it: the hiss is silence.
         let mut rms = vec![3e-6f32; 8];
-        rms.extend(std::iter::repeat(1e-3).take(40));
+        rms.extend(std::iter::repeat_n(1e-3, 40));
         rms.extend([3e-6; 8]);
         assert_eq!(sounding_frames(&rms), Some((8, 47)));
     }
