@@ -70,6 +70,21 @@ pub struct WarpReport {
     pub held_s: f64,
 }
 
+impl WarpReport {
+    /// Count one output frame of run `r` played at `speed`; `prev` is the frame before's
+    /// run and speed (`None` after a frame at rest), so a step is measured within a run.
+    fn record_speed(&mut self, r: usize, speed: f64, prev: &mut Option<(usize, f64)>) {
+        self.min_speed = self.min_speed.min(speed);
+        self.max_speed = self.max_speed.max(speed);
+        if let Some((pr, ps)) = *prev {
+            if pr == r {
+                self.max_speed_step = self.max_speed_step.max((speed - ps).abs());
+            }
+        }
+        *prev = Some((r, speed));
+    }
+}
+
 /// The synthesised dance: channel values per frame on the library skeleton.
 #[derive(Debug, Clone)]
 pub struct Dance {
@@ -433,13 +448,19 @@ pub fn synthesize(
     };
     let (held, shifts) = pauses_held(&opts.rest, |t| composed(t, &mut vec![None; runs.len()]).1);
     let mut pause_turns = None;
+    let mut last_entered = 0;
     for i in 0..frames {
         opts.cancel.check()?;
         // The dance's own clock: the music's while it sounds, held where it is silent.
         let music_t = i as f64 / fps;
         let (t, rate) = opts.rest.dance_time(music_t);
-        let (r, mut pose) = composed(t, &mut turns);
         let entered = opts.rest.pauses_entered(music_t);
+        if entered != last_entered {
+            // Coming in from a pause the clock jumps ahead: a blend there starts afresh.
+            turns.iter_mut().for_each(|t| *t = None);
+            last_entered = entered;
+        }
+        let (r, mut pose) = composed(t, &mut turns);
         if entered > 0 {
             pose.place(&shifts[entered], 1.0);
         }
@@ -457,14 +478,7 @@ pub fn synthesize(
             continue;
         }
         let speed = runs[r].warp.rate_at(t) / src.clips[runs[r].clip].fps;
-        report.min_speed = report.min_speed.min(speed);
-        report.max_speed = report.max_speed.max(speed);
-        if let Some((pr, ps)) = prev {
-            if pr == r {
-                report.max_speed_step = report.max_speed_step.max((speed - ps).abs());
-            }
-        }
-        prev = Some((r, speed));
+        report.record_speed(r, speed, &mut prev);
     }
     if let Some(fl) = &opts.foot_lock {
         lock_feet_at_blends(src, &blends, &opts.rest, fps, &mut values, fl);
