@@ -421,24 +421,57 @@ fn post_passes_keep_the_beat() {
     );
 }
 
+/// `mirror_30s.ogg`, decoded to mono at the analysis rate.
+fn mirror() -> Vec<f32> {
+    dancegraph::music::decode_mono(
+        &std::fs::read(common::fixture("music/mirror_30s.ogg")).unwrap(),
+        &Default::default(),
+    )
+    .unwrap()
+}
+
+/// `y` (at the analysis rate) as a 16-bit WAV with silence put in: `(at, len)` samples of
+/// it before sample `at` of `y`, in order.
+fn with_silences(y: &[f32], gaps: &[(usize, usize)]) -> Vec<u8> {
+    let rate = dancegraph::music::SAMPLE_RATE;
+    let mut out = Vec::with_capacity(y.len() + gaps.iter().map(|g| g.1).sum::<usize>());
+    let mut from = 0;
+    for &(at, len) in gaps {
+        out.extend_from_slice(&y[from..at]);
+        out.extend(std::iter::repeat_n(0.0, len));
+        from = at;
+    }
+    out.extend_from_slice(&y[from..]);
+    common::wav(rate, out.len() as f64 / rate as f64, |i| {
+        (out.get(i).copied().unwrap_or(0.0).clamp(-1.0, 1.0) * 32767.0) as i16
+    })
+}
+
+/// The dance `strategy` makes for `bytes`, its report, and its summed joint speed per frame.
+fn dance_speed(bytes: &[u8], strategy: Strategy) -> (Clip, serde_json::Value, Vec<f64>) {
+    let lib = library();
+    let (clip, report) = dance(
+        bytes,
+        &GenerateOptions {
+            strategy,
+            ..Default::default()
+        },
+    );
+    let pts = fk::clip_positions_m(&clip, lib.unit_m);
+    let e = summed_speed(&pts, lib.skeleton.joints.len(), clip.fps());
+    (clip, report, e)
+}
+
 /// A song that begins and ends in silence: the dance holds still until the music starts
 /// (coming out of rest over the beat before it), dances on the beat while it sounds, and
 /// comes to rest after it, for `matched` and `random` alike.
 #[test]
 fn the_dance_waits_for_the_music_and_stops_with_it() {
-    let y = dancegraph::music::decode_mono(
-        &std::fs::read(common::fixture("music/mirror_30s.ogg")).unwrap(),
-        &Default::default(),
-    )
-    .unwrap();
+    let y = mirror();
     let rate = dancegraph::music::SAMPLE_RATE;
     let (lead, tail) = (5.0, 4.0);
     let pad = |s: f64| (s * rate as f64) as usize;
-    let total = pad(lead) + y.len() + pad(tail);
-    let bytes = common::wav(rate, total as f64 / rate as f64, |i| {
-        let v = i.checked_sub(pad(lead)).and_then(|j| y.get(j)).copied();
-        (v.unwrap_or(0.0).clamp(-1.0, 1.0) * 32767.0) as i16
-    });
+    let bytes = with_silences(&y, &[(0, pad(lead)), (y.len(), pad(tail))]);
     let [plain_start, plain_end] = dancegraph::music::analyze_samples(&y)
         .unwrap()
         .sounding_s
@@ -453,17 +486,8 @@ fn the_dance_waits_for_the_music_and_stops_with_it() {
         "sounds {start}..{end}, the clip alone {plain_start}..{plain_end}"
     );
     let ease = (60.0 / m.tempo_bpm).clamp(0.3, 1.0);
-    let lib = library();
     for strategy in [Strategy::Matched, Strategy::Random] {
-        let (clip, report) = dance(
-            &bytes,
-            &GenerateOptions {
-                strategy,
-                ..Default::default()
-            },
-        );
-        let pts = fk::clip_positions_m(&clip, lib.unit_m);
-        let e = summed_speed(&pts, lib.skeleton.joints.len(), clip.fps());
+        let (clip, report, e) = dance_speed(&bytes, strategy);
         let at = |t: f64| (t * clip.fps()) as usize;
         let sounding = &e[at(start) + 1..at(end)];
         let moving = sounding.iter().sum::<f64>() / sounding.len() as f64;
@@ -497,21 +521,9 @@ fn the_dance_waits_for_the_music_and_stops_with_it() {
 /// and dances on the beat after it, without a jump, for `matched` and `random` alike.
 #[test]
 fn the_dance_holds_still_where_the_music_stops_and_comes_in_with_it() {
-    let y = dancegraph::music::decode_mono(
-        &std::fs::read(common::fixture("music/mirror_30s.ogg")).unwrap(),
-        &Default::default(),
-    )
-    .unwrap();
+    let y = mirror();
     let rate = dancegraph::music::SAMPLE_RATE as usize;
-    let (cut, gap) = (14 * rate, 4 * rate);
-    let bytes = common::wav(rate as u32, (y.len() + gap) as f64 / rate as f64, |i| {
-        let v = match i {
-            i if i < cut => y[i],
-            i if i < cut + gap => 0.0,
-            i => y.get(i - gap).copied().unwrap_or(0.0),
-        };
-        (v.clamp(-1.0, 1.0) * 32767.0) as i16
-    });
+    let bytes = with_silences(&y, &[(14 * rate, 4 * rate)]);
     let y = dancegraph::music::decode_mono(&bytes, &Default::default()).unwrap();
     let m = dancegraph::music::analyze_samples(&y).unwrap();
     // The silence is found where it is (to within a frame of 2048 samples either side).
@@ -524,18 +536,8 @@ fn the_dance_holds_still_where_the_music_stops_and_comes_in_with_it() {
     // The beat goes on through it: segments stay 16 beats.
     assert!(m.beats_s.iter().any(|&b| b > p + 0.5 && b < q - 0.5));
     let ease = (60.0 / m.tempo_bpm).clamp(0.3, 1.0);
-    let lib = library();
     for strategy in [Strategy::Matched, Strategy::Random] {
-        let (clip, report) = dance(
-            &bytes,
-            &GenerateOptions {
-                strategy,
-                ..Default::default()
-            },
-        );
-        let pts = fk::clip_positions_m(&clip, lib.unit_m);
-        let joints = lib.skeleton.joints.len();
-        let e = summed_speed(&pts, joints, clip.fps());
+        let (clip, report, e) = dance_speed(&bytes, strategy);
         let at = |t: f64| (t * clip.fps()) as usize;
         let mean = |r: std::ops::Range<usize>| e[r.clone()].iter().sum::<f64>() / r.len() as f64;
         let moving = mean(at(1.0)..at(p));

@@ -15,22 +15,32 @@ pub fn read(name: &str) -> Vec<u8> {
 
 /// A mono 16-bit PCM WAV file in memory.
 pub fn wav_i16(samples: &[f32], sr: u32) -> Vec<u8> {
+    let pcm: Vec<i16> = samples
+        .iter()
+        .map(|s| (s.clamp(-1.0, 1.0) * 32767.0) as i16)
+        .collect();
+    pcm16_wav(&pcm, sr, 1)
+}
+
+/// A 16-bit PCM WAV file in memory of `channels` interleaved channels.
+pub fn pcm16_wav(samples: &[i16], sr: u32, channels: u16) -> Vec<u8> {
     let data_len = (samples.len() * 2) as u32;
+    let block = 2 * channels;
     let mut v = Vec::with_capacity(44 + data_len as usize);
     v.extend_from_slice(b"RIFF");
     v.extend_from_slice(&(36 + data_len).to_le_bytes());
     v.extend_from_slice(b"WAVEfmt ");
     v.extend_from_slice(&16u32.to_le_bytes());
     v.extend_from_slice(&1u16.to_le_bytes());
-    v.extend_from_slice(&1u16.to_le_bytes());
+    v.extend_from_slice(&channels.to_le_bytes());
     v.extend_from_slice(&sr.to_le_bytes());
-    v.extend_from_slice(&(sr * 2).to_le_bytes());
-    v.extend_from_slice(&2u16.to_le_bytes());
+    v.extend_from_slice(&(sr * block as u32).to_le_bytes());
+    v.extend_from_slice(&block.to_le_bytes());
     v.extend_from_slice(&16u16.to_le_bytes());
     v.extend_from_slice(b"data");
     v.extend_from_slice(&data_len.to_le_bytes());
     for s in samples {
-        v.extend_from_slice(&((s.clamp(-1.0, 1.0) * 32767.0) as i16).to_le_bytes());
+        v.extend_from_slice(&s.to_le_bytes());
     }
     v
 }

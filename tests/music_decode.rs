@@ -215,24 +215,8 @@ fn a_stereo_integer_file_is_mixed_to_the_mean_of_its_channels() {
     let (rate, n) = (22_050u32, 22_050usize);
     let left = |i: usize| ((i % 200) as i32 * 300 - 30_000) as i16;
     let right = |i: usize| (((i * 7) % 300) as i32 * 200 - 29_000) as i16;
-    let mut wav = Vec::new();
-    let data_len = (n * 4) as u32;
-    wav.extend_from_slice(b"RIFF");
-    wav.extend_from_slice(&(36 + data_len).to_le_bytes());
-    wav.extend_from_slice(b"WAVEfmt ");
-    wav.extend_from_slice(&16u32.to_le_bytes());
-    wav.extend_from_slice(&1u16.to_le_bytes()); // PCM
-    wav.extend_from_slice(&2u16.to_le_bytes()); // two channels
-    wav.extend_from_slice(&rate.to_le_bytes());
-    wav.extend_from_slice(&(rate * 4).to_le_bytes());
-    wav.extend_from_slice(&4u16.to_le_bytes());
-    wav.extend_from_slice(&16u16.to_le_bytes());
-    wav.extend_from_slice(b"data");
-    wav.extend_from_slice(&data_len.to_le_bytes());
-    for i in 0..n {
-        wav.extend_from_slice(&left(i).to_le_bytes());
-        wav.extend_from_slice(&right(i).to_le_bytes());
-    }
+    let interleaved: Vec<i16> = (0..n).flat_map(|i| [left(i), right(i)]).collect();
+    let wav = pcm16_wav(&interleaved, rate, 2);
     let d = decode::decode(&wav, &Limits::default()).unwrap();
     assert_eq!((d.sample_rate, d.channels, d.samples.len()), (rate, 2, n));
     for (i, &v) in d.samples.iter().enumerate() {

@@ -35,7 +35,11 @@ fn silence_floor(rms: &[f32]) -> Option<f32> {
 /// every frame is (or there are none). Frames in between may be silent: a pause inside a
 /// song is part of it ([`pauses`]).
 pub fn sounding_frames(rms: &[f32]) -> Option<(usize, usize)> {
-    let floor = silence_floor(rms)?;
+    span_above(rms, silence_floor(rms)?)
+}
+
+/// First and last frame above `floor`.
+fn span_above(rms: &[f32], floor: f32) -> Option<(usize, usize)> {
     let first = rms.iter().position(|&v| v > floor)?;
     let last = rms.iter().rposition(|&v| v > floor)?;
     Some((first, last))
@@ -45,7 +49,9 @@ pub fn sounding_frames(rms: &[f32]) -> Option<(usize, usize)> {
 /// sounding frame that are at least `min_frames` long, each as `(first silent frame, first
 /// frame that sounds again)`. Silence before or after the music is not a pause.
 pub fn pauses(rms: &[f32], min_frames: usize) -> Vec<(usize, usize)> {
-    let (Some(floor), Some((first, last))) = (silence_floor(rms), sounding_frames(rms)) else {
+    let Some((floor, (first, last))) =
+        silence_floor(rms).and_then(|f| Some((f, span_above(rms, f)?)))
+    else {
         return Vec::new();
     };
     let mut out = Vec::new();
