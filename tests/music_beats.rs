@@ -520,3 +520,118 @@ fn beats_stop_where_the_music_does_and_not_at_the_files_ends() {
     let f = f_measure(&a.beats_s, &shifted);
     assert!(f > 0.9, "F = {f} against the unpadded song's beats");
 }
+
+/// Adds a kick drum (a falling sine) at `t` seconds.
+fn add_kick(y: &mut [f32], sr: usize, t: f64, gain: f64) {
+    let at = (t * sr as f64).round() as usize;
+    for i in 0..((0.15 * sr as f64) as usize).min(y.len().saturating_sub(at)) {
+        let s = i as f64 / sr as f64;
+        let f = 60.0 + 100.0 * (-s * 30.0).exp();
+        y[at + i] += (gain * (2.0 * std::f64::consts::PI * f * s).sin() * (-s * 20.0).exp()) as f32;
+    }
+}
+
+/// Adds an open hi-hat (a burst of noise) at `t` seconds.
+fn add_hat(y: &mut [f32], sr: usize, t: f64, gain: f64, noise: &mut dyn FnMut() -> f64) {
+    let at = (t * sr as f64).round() as usize;
+    for i in 0..((0.04 * sr as f64) as usize).min(y.len().saturating_sub(at)) {
+        y[at + i] += (gain * noise() * (-(i as f64) / sr as f64 * 80.0).exp()) as f32;
+    }
+}
+
+/// Beat times of a tempo curve `bpm(t)` from `t0` to `end_s`: where the integral of
+/// `bpm / 60` passes each whole number.
+fn beats_of(bpm: impl Fn(f64) -> f64, t0: f64, end_s: f64) -> Vec<f64> {
+    let (dt, mut phase, mut t) = (1e-4, 0.0, t0);
+    let mut beats = vec![t0];
+    while t < end_s {
+        let next = phase + bpm(t) / 60.0 * dt;
+        if next.floor() > phase.floor() {
+            beats.push(t + dt * (next.floor() - phase) / (next - phase));
+        }
+        phase = next;
+        t += dt;
+    }
+    beats
+}
+
+/// Kicks on `kicks` (each with `kick_gain(t)`) and an open hi-hat halfway between each two
+/// (`hat_gain(t)`), over faint noise: four on the floor, as dance music has it.
+fn four_on_the_floor(
+    kicks: &[f64],
+    kick_gain: impl Fn(f64) -> f64,
+    hat_gain: impl Fn(f64) -> f64,
+    seed: u64,
+) -> Vec<f32> {
+    let sr = 22_050usize;
+    let mut uniform = xorshift(seed);
+    let mut noise = move || 2.0 * uniform() - 1.0;
+    let len = ((kicks.last().unwrap() + 2.0) * sr as f64) as usize;
+    let mut y: Vec<f32> = (0..len).map(|_| (0.01 * noise()) as f32).collect();
+    for w in kicks.windows(2) {
+        add_kick(&mut y, sr, w[0], kick_gain(w[0]));
+        let half = 0.5 * (w[0] + w[1]);
+        add_hat(&mut y, sr, half, hat_gain(half), &mut noise);
+    }
+    y
+}
+
+/// A tempo that changes is followed: kicks with off-beat hi-hats whose tempo ramps over a
+/// minute from 128 to 100 BPM (a DJ's transition, a band slowing down), and one that sways
+/// ±8 % around 120 every 15 s (rubato). The second, tight pass of the tracker holds each
+/// beat near the local period of the first pass's beats, not the song's global one: held
+/// as tightly near the global period, it followed these at F 0.77 and 0.79
+/// (docs/music-analysis.md, "The beat's phase: held through louder off-beats").
+#[test]
+fn a_tempo_that_ramps_or_sways_is_followed() {
+    let cases: [(&str, Box<dyn Fn(f64) -> f64>); 2] = [
+        (
+            "128 to 100 BPM",
+            Box::new(|t: f64| 128.0 - 28.0 * (t / 60.0).clamp(0.0, 1.0)),
+        ),
+        (
+            "120 BPM swaying 8 % every 15 s",
+            Box::new(|t: f64| 120.0 * (1.0 + 0.08 * (2.0 * std::f64::consts::PI * t / 15.0).sin())),
+        ),
+    ];
+    let mut failed = Vec::new();
+    for (what, bpm) in &cases {
+        let kicks = beats_of(bpm, 0.5, 60.5);
+        let y = four_on_the_floor(&kicks, |_| 1.0, |_| 0.3, 11);
+        let a = music::analyze_samples(&y).unwrap();
+        let f = f_measure(&a.beats_s, &kicks[..kicks.len() - 1]);
+        if f < 0.9 {
+            failed.push(format!("{what}: F {f:.2}"));
+        }
+    }
+    assert!(failed.is_empty(), "{failed:?}");
+}
+
+/// The beat keeps its phase through bars where the off-beats are louder than the beat:
+/// four on the floor at 120 BPM for a minute, where from 20 to 32 s the kicks fall to a
+/// twentieth and the off-beat hi-hats grow from 0.3 to 0.8. One pass at librosa's
+/// tightness slides onto the hi-hats for those bars (F 0.00: a few intervals a fraction
+/// short cost it less than the hi-hats add); the second pass, tight around the local
+/// period, stays on the kicks (F 1.00).
+#[test]
+fn the_beat_holds_its_phase_through_bars_of_louder_off_beats() {
+    let kicks = beats_of(|_| 120.0, 0.5, 60.5);
+    let quiet = |t: f64| (20.0..32.0).contains(&t);
+    let y = four_on_the_floor(
+        &kicks,
+        |t| if quiet(t) { 0.05 } else { 1.0 },
+        |t| if quiet(t) { 0.8 } else { 0.3 },
+        13,
+    );
+    let a = music::analyze_samples(&y).unwrap();
+    let on: Vec<f64> = kicks.iter().copied().filter(|t| quiet(*t)).collect();
+    let f = f_measure(
+        &a.beats_s
+            .iter()
+            .copied()
+            .filter(|t| quiet(*t))
+            .collect::<Vec<_>>(),
+        &on,
+    );
+    assert!(f >= 0.9, "F against the kicks from 20 to 32 s: {f:.2}");
+}

@@ -1,9 +1,14 @@
 //! Dynamic-programming beat tracker (Ellis 2007), with librosa's choices for the
-//! local score, the last beat and the trimming of weak beats at either end.
+//! local score and the trimming of weak beats at either end, run twice: around the
+//! global period, then tightly around the local period the first pass found.
 
 use std::ops::RangeInclusive;
 
 const TIGHTNESS: f64 = 100.0;
+/// Tightness of the second pass, around the local period.
+const HOLD_TIGHTNESS: f64 = 400.0;
+/// Intervals either side of a beat whose interquartile mean is its local period.
+const LOCAL_INTERVALS: usize = 8;
 
 /// The beat period of `bpm` in onset frames (at least one). Fractional: the tempo is
 /// estimated between whole lags (`tempo.rs`), and the tracker's transition cost is
@@ -13,15 +18,35 @@ pub fn period_frames(bpm: f64, frame_rate: f64) -> f64 {
 }
 
 /// Beat frames for an onset envelope and a tempo.
+///
+/// Two passes of the same dynamic programme. The first (librosa's) holds every
+/// interval near the global period with a loose tightness, so it follows a tempo that
+/// drifts or ramps. The second holds each interval near the *local* period of the
+/// first pass's beats (the mean interval around it) with a tight one: the
+/// tempo may still change as the first pass found it changing, but the phase no
+/// longer slides onto off-beats that are louder for a few bars (docs/music-analysis.md,
+/// "The beat's phase: held through louder off-beats").
 pub fn track(onset: &[f32], bpm: f64, frame_rate: f64) -> Vec<usize> {
     let n = onset.len();
     if n < 3 || bpm <= 0.0 {
         return Vec::new();
     }
     let period = period_frames(bpm, frame_rate);
-    // Whole frames for the kernel's reach and the search window.
+    let local = local_score(onset, period);
+    let first = best_path(&local, &vec![period; n], TIGHTNESS);
+    if first.len() < 2 * LOCAL_INTERVALS + 2 {
+        return trim(&local, first);
+    }
+    let periods = local_periods(&first, n, period);
+    trim(&local, best_path(&local, &periods, HOLD_TIGHTNESS))
+}
+
+/// The tracker's local score: the envelope divided by its standard deviation and
+/// smoothed by a Gaussian of σ = period/32 frames (librosa).
+fn local_score(onset: &[f32], period: f64) -> Vec<f64> {
+    let n = onset.len();
+    // Whole frames for the kernel's reach.
     let p = period.round() as usize;
-    // Normalise by the standard deviation, then smooth with a narrow Gaussian.
     let mean = onset.iter().map(|&v| v as f64).sum::<f64>() / n as f64;
     let var = onset
         .iter()
@@ -32,7 +57,7 @@ pub fn track(onset: &[f32], bpm: f64, frame_rate: f64) -> Vec<usize> {
     let kernel: Vec<f64> = (-(p as isize)..=p as isize)
         .map(|i| (-0.5 * (i as f64 * 32.0 / period).powi(2)).exp())
         .collect();
-    let local: Vec<f64> = (0..n)
+    (0..n)
         .map(|t| {
             let mut s = 0.0;
             for (j, k) in kernel.iter().enumerate() {
@@ -43,30 +68,42 @@ pub fn track(onset: &[f32], bpm: f64, frame_rate: f64) -> Vec<usize> {
             }
             s
         })
-        .collect();
+        .collect()
+}
+
+/// Ellis (2007): `C(t) = L(t) + max_{τ ∈ [t − 2p, t − p/2]} (C(τ) − T·(ln(t − τ) − ln p)²)`
+/// with `p = periods[t]` (fractional in the cost, whole frames for the window), back-tracked
+/// from the last local maximum of `C` above half their median. Until the local score first reaches 1 % of its maximum, frames link
+/// to no predecessor; within two periods of the start a frame may also start the path.
+fn best_path(local: &[f64], periods: &[f64], tightness: f64) -> Vec<usize> {
+    let n = local.len();
     let max_local = local.iter().cloned().fold(f64::MIN, f64::max);
     let thresh = 0.01 * max_local;
     let mut cum = vec![0f64; n];
     let mut back = vec![-1isize; n];
     cum[0] = local[0];
     let mut first_beat = true;
-    let lo_off = (period / 2.0).round() as usize;
-    let log_p = period.ln();
     for i in 1..n {
+        let period = periods[i];
+        let (lo_off, far_off) = ((period / 2.0).round() as isize, 2 * period.round() as isize);
+        let log_p = period.ln();
         let mut best = f64::NEG_INFINITY;
         let mut loc: isize = -1;
-        let far = i as isize - 2 * p as isize;
-        let mut l = i as isize - lo_off as isize;
+        let far = i as isize - far_off;
+        let mut l = i as isize - lo_off;
         while l >= far.max(0) {
             let d = (i as isize - l) as f64;
-            let s = cum[l as usize] - TIGHTNESS * (d.ln() - log_p).powi(2);
+            let s = cum[l as usize] - tightness * (d.ln() - log_p).powi(2);
             if s > best {
                 best = s;
                 loc = l;
             }
             l -= 1;
         }
-        cum[i] = local[i] + if loc >= 0 { best } else { 0.0 };
+        // Within two periods of the start a beat may be the first: a path need not
+        // pay to link it to an onset at the very start (a cut, a count-in click).
+        let fresh = if far < 0 { 0.0 } else { f64::NEG_INFINITY };
+        cum[i] = local[i] + if loc >= 0 { best.max(fresh) } else { 0.0 };
         if first_beat && local[i] < thresh {
             back[i] = -1;
         } else {
@@ -104,7 +141,43 @@ pub fn track(onset: &[f32], bpm: f64, frame_rate: f64) -> Vec<usize> {
         beats.push(back[b] as usize);
     }
     beats.reverse();
-    trim(&local, beats)
+    beats
+}
+
+/// The local beat period at every frame: at each beat, the interquartile mean of the
+/// intervals between the beats `LOCAL_INTERVALS` either side of it (the middle half of
+/// them, sorted); linear between beats, held before the first and after the last, and
+/// kept within a factor 1.5 of the global `period` (the window of the programme). It
+/// passes a sustained change of tempo and not the few short or long intervals with which
+/// a path slides onto another phase; unlike the median it is not held to whole frames
+/// (beats are whole frames, so the intervals of 139.5 BPM are 18 or 19 and their median
+/// 18, a drift of half a frame a beat at this tightness).
+fn local_periods(beats: &[usize], n: usize, period: f64) -> Vec<f64> {
+    let iv: Vec<f64> = beats.windows(2).map(|w| (w[1] - w[0]) as f64).collect();
+    let at_beat: Vec<f64> = (0..beats.len())
+        .map(|k| {
+            let lo = k.saturating_sub(LOCAL_INTERVALS);
+            let hi = (k + LOCAL_INTERVALS).min(iv.len());
+            let mut w: Vec<f64> = iv[lo..hi].to_vec();
+            w.sort_by(f64::total_cmp);
+            let q = w.len() / 4;
+            let mid = &w[q..w.len() - q];
+            (mid.iter().sum::<f64>() / mid.len() as f64).clamp(period / 1.5, period * 1.5)
+        })
+        .collect();
+    let mut out = vec![at_beat[0]; n];
+    for (k, w) in beats.windows(2).enumerate() {
+        let (a, b) = (w[0], w[1]);
+        for (t, o) in out.iter_mut().enumerate().take(b).skip(a) {
+            let u = (t - a) as f64 / (b - a) as f64;
+            *o = at_beat[k] + u * (at_beat[k + 1] - at_beat[k]);
+        }
+    }
+    let last = *beats.last().unwrap_or(&0);
+    for o in out.iter_mut().skip(last) {
+        *o = *at_beat.last().unwrap_or(&period);
+    }
+    out
 }
 
 fn median_sorted(v: &[f64]) -> f64 {
