@@ -584,19 +584,17 @@ fn four_on_the_floor(
 /// (docs/music-analysis.md, "The beat's phase: held through louder off-beats").
 #[test]
 fn a_tempo_that_ramps_or_sways_is_followed() {
-    let cases: [(&str, Box<dyn Fn(f64) -> f64>); 2] = [
-        (
-            "128 to 100 BPM",
-            Box::new(|t: f64| 128.0 - 28.0 * (t / 60.0).clamp(0.0, 1.0)),
-        ),
-        (
-            "120 BPM swaying 8 % every 15 s",
-            Box::new(|t: f64| 120.0 * (1.0 + 0.08 * (2.0 * std::f64::consts::PI * t / 15.0).sin())),
-        ),
+    let cases: [(&str, fn(f64) -> f64); 2] = [
+        ("128 to 100 BPM", |t| {
+            128.0 - 28.0 * (t / 60.0).clamp(0.0, 1.0)
+        }),
+        ("120 BPM swaying 8 % every 15 s", |t| {
+            120.0 * (1.0 + 0.08 * (2.0 * std::f64::consts::PI * t / 15.0).sin())
+        }),
     ];
     let mut failed = Vec::new();
     for (what, bpm) in &cases {
-        let kicks = beats_of(bpm, 0.5, 60.5);
+        let kicks = beats_of(*bpm, 0.5, 60.5);
         let y = four_on_the_floor(&kicks, |_| 1.0, |_| 0.3, 11);
         let a = music::analyze_samples(&y).unwrap();
         let f = f_measure(&a.beats_s, &kicks[..kicks.len() - 1]);
