@@ -584,7 +584,9 @@ fn four_on_the_floor(
 /// (docs/music-analysis.md, "The beat's phase: held through louder off-beats").
 #[test]
 fn a_tempo_that_ramps_or_sways_is_followed() {
-    let cases: [(&str, fn(f64) -> f64); 2] = [
+    // A tempo curve: BPM at each time (s).
+    type Tempo = fn(f64) -> f64;
+    let cases: [(&str, Tempo); 2] = [
         ("128 to 100 BPM", |t| {
             128.0 - 28.0 * (t / 60.0).clamp(0.0, 1.0)
         }),
