@@ -73,8 +73,10 @@ fn local_score(onset: &[f32], period: f64) -> Vec<f64> {
 
 /// Ellis (2007): `C(t) = L(t) + max_{τ ∈ [t − 2p, t − p/2]} (C(τ) − T·(ln(t − τ) − ln p)²)`
 /// with `p = periods[t]` (fractional in the cost, whole frames for the window), back-tracked
-/// from the last local maximum of `C` above half their median. Until the local score first reaches 1 % of its maximum, frames link
-/// to no predecessor; within two periods of the start a frame may also start the path.
+/// from the last local maximum of `C` above half their median. Until the local score first
+/// reaches 1 % of its maximum, frames link to no predecessor; within two periods of the
+/// start a frame may also begin the path (its predecessor term floored at 0, and then no
+/// link back).
 fn best_path(local: &[f64], periods: &[f64], tightness: f64) -> Vec<usize> {
     let n = local.len();
     let max_local = local.iter().cloned().fold(f64::MIN, f64::max);
@@ -103,11 +105,12 @@ fn best_path(local: &[f64], periods: &[f64], tightness: f64) -> Vec<usize> {
         // Within two periods of the start a beat may be the first: a path need not
         // pay to link it to an onset at the very start (a cut, a count-in click).
         let fresh = if far < 0 { 0.0 } else { f64::NEG_INFINITY };
-        cum[i] = local[i] + if loc >= 0 { best.max(fresh) } else { 0.0 };
+        let linked = loc >= 0 && best >= fresh;
+        cum[i] = local[i] + if linked { best } else { 0.0 };
         if first_beat && local[i] < thresh {
             back[i] = -1;
         } else {
-            back[i] = loc;
+            back[i] = if linked { loc } else { -1 };
             first_beat = false;
         }
     }
@@ -289,4 +292,56 @@ pub fn extend_to_ends(
         }
     }
     (out, before, after)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A local score with a loud first frame (a cut mid-bar) and then a steady pulse every
+    /// 20 frames from frame 12 on.
+    fn cut_then_pulse() -> Vec<f64> {
+        let mut local = vec![0.05; 400];
+        local[0] = 5.0;
+        for t in (12..400).step_by(20) {
+            local[t] = 1.0;
+        }
+        local
+    }
+
+    /// The pulse's first beat begins the path: linking it back to the loud frame 0, 12
+    /// frames before it, would cost `400·ln²(12/20)` ≈ 104, and the path neither pays that
+    /// nor keeps frame 0 as a beat it did not pay for.
+    #[test]
+    fn a_beat_within_two_periods_of_the_start_may_begin_the_path() {
+        let local = cut_then_pulse();
+        let beats = best_path(&local, &vec![20.0; local.len()], HOLD_TIGHTNESS);
+        let expected: Vec<usize> = (12..400).step_by(20).collect();
+        assert_eq!(beats, expected);
+    }
+
+    /// The local period passes a steady tempo through exactly, fractional: intervals of 18
+    /// and 19 frames in turn give 18.5, where their median would be a whole frame.
+    #[test]
+    fn the_local_period_is_the_mean_of_the_middle_intervals() {
+        let mut beats = vec![0usize];
+        for k in 0..40 {
+            let last = *beats.last().unwrap();
+            beats.push(last + if k % 2 == 0 { 18 } else { 19 });
+        }
+        let n = *beats.last().unwrap() + 1;
+        let p = local_periods(&beats, n, 18.5);
+        let mid = beats[20];
+        assert!((p[mid] - 18.5).abs() < 1e-9, "{}", p[mid]);
+        // A slide of three short intervals in the middle does not move it by much.
+        let mut slid = beats.clone();
+        for b in slid.iter_mut().skip(20).take(3).enumerate() {
+            *b.1 -= 4 * (b.0 + 1);
+        }
+        for b in slid.iter_mut().skip(23) {
+            *b -= 12;
+        }
+        let q = local_periods(&slid, n, 18.5);
+        assert!((q[slid[21]] - 18.5).abs() < 0.5, "{}", q[slid[21]]);
+    }
 }
