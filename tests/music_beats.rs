@@ -224,18 +224,8 @@ fn four_on_the_floor_with_off_beat_hi_hats_is_tracked_on_the_kicks() {
     let len = sr * 52;
     let mut y: Vec<f32> = (0..len).map(|_| (0.01 * noise()) as f32).collect();
     for (k, &t) in kicks.iter().enumerate() {
-        let at = (t * sr as f64).round() as usize;
-        let gain = if k % 2 == 0 { 1.0 } else { 0.7 };
-        for i in 0..(0.15 * sr as f64) as usize {
-            let s = i as f64 / sr as f64;
-            let f = 60.0 + 100.0 * (-s * 30.0).exp();
-            y[at + i] +=
-                (gain * (2.0 * std::f64::consts::PI * f * s).sin() * (-s * 20.0).exp()) as f32;
-        }
-        let hat = ((t + 0.5 * period) * sr as f64).round() as usize;
-        for i in 0..(0.04 * sr as f64) as usize {
-            y[hat + i] += (0.3 * noise() * (-(i as f64) / sr as f64 * 80.0).exp()) as f32;
-        }
+        add_kick(&mut y, sr, t, if k % 2 == 0 { 1.0 } else { 0.7 });
+        add_hat(&mut y, sr, t + 0.5 * period, 0.3, &mut noise);
     }
     let a = music::analyze_samples(&y).unwrap();
     let on = f_measure(&a.beats_s, &kicks);
