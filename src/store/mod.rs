@@ -5,6 +5,7 @@ pub mod correlation;
 pub mod graph;
 pub mod ingest;
 pub mod manifest;
+pub mod migrations;
 pub mod rigs;
 pub mod sources;
 
@@ -115,7 +116,7 @@ pub async fn open(url: &str) -> Result<SqlitePool, StoreError> {
             url: url.to_string(),
             source,
         })?;
-    sqlx::migrate!("./migrations").run(&pool).await?;
+    migrations::migrator().await?.run(&pool).await?;
     Ok(pool)
 }
 
