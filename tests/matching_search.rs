@@ -312,8 +312,8 @@ fn correlation_step_picks_the_candidate_with_the_smallest_deviation() {
     let (m, s) = stats();
     let music_names = ["flux_mean", "beat_sum"]
         .iter()
-        .map(|s| *s)
-        .chain(std::iter::repeat("x").take(28))
+        .copied()
+        .chain(std::iter::repeat_n("x", 28))
         .collect::<Vec<_>>();
     let mut motion_names = vec!["y"; 37];
     motion_names[0] = "velocity_mean";

@@ -484,7 +484,7 @@ fn beats_stop_where_the_music_does_and_not_at_the_files_ends() {
     let (lead, tail) = (4.0, 3.0);
     let mut padded = vec![0f32; (lead * sr) as usize];
     padded.extend_from_slice(&y);
-    padded.extend(std::iter::repeat(0f32).take((tail * sr) as usize));
+    padded.extend(std::iter::repeat_n(0f32, (tail * sr) as usize));
     let a = music::analyze_samples(&padded).unwrap();
     let music_end = lead + y.len() as f64 / sr;
     let [start, end] = a.sounding_s.expect("measured");

@@ -296,7 +296,7 @@ mod energy_tests {
             .iter()
             .zip(speed)
             .flat_map(|(s, &v)| {
-                std::iter::repeat(2.0 * v).take(((s.end_s - s.start_s) * 10.0) as usize)
+                std::iter::repeat_n(2.0 * v, ((s.end_s - s.start_s) * 10.0) as usize)
             })
             .collect()
     }

@@ -207,7 +207,7 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
         sxy += (a - mx) * (b - my);
         sxx += (a - mx) * (a - mx);
     }
-    if !(sxx > 1e-12 * n as f64) {
+    if sxx.is_nan() || sxx <= 1e-12 * n as f64 {
         return None;
     }
     let slope = sxy / sxx;

@@ -179,6 +179,7 @@ pub fn dp_beats(o: &[f64], period: f64) -> Vec<usize> {
     let hi = (2.0 * period).round() as usize;
     for t in 0..n {
         let mut best: Option<(usize, f64)> = None;
+        #[allow(clippy::needless_range_loop)] // a lag into the scores kept so far
         for tau in t.saturating_sub(hi)..=t.saturating_sub(lo) {
             if tau >= t {
                 break;

@@ -569,14 +569,14 @@ mod tests {
         let d = seam_shifts(&ankles, &[(10, 69)], &[(40, 50)], 30.0, &opts);
         let locked: Vec<DVec3> = ankles.iter().zip(&d).map(|(a, s)| *a + *s).collect();
         // The longer side, before the blend (30 frames against 19), is left as it is.
-        for f in 10..=40 {
-            assert!(d[f].length() < 1e-12, "frame {f}: {:?}", d[f]);
+        for (f, s) in d.iter().enumerate().take(41).skip(10) {
+            assert!(s.length() < 1e-12, "frame {f}: {s:?}");
         }
         // The shorter side moves rigidly back by the blend's slide (8 cm along x and the
         // 2 cm it crept meanwhile): its own creep is kept exactly.
-        for f in 50..=69 {
+        for (f, s) in d.iter().enumerate().take(70).skip(50) {
             assert!(
-                (d[f] - DVec3::new(-0.08, 0.0, -0.02)).length() < 1e-12,
+                (*s - DVec3::new(-0.08, 0.0, -0.02)).length() < 1e-12,
                 "frame {f}"
             );
         }

@@ -103,12 +103,10 @@ impl Clip {
     }
 
     pub fn frame_count(&self) -> usize {
-        let c = self.channel_count();
-        if c == 0 {
-            0
-        } else {
-            self.values.len() / c
-        }
+        self.values
+            .len()
+            .checked_div(self.channel_count())
+            .unwrap_or(0)
     }
 
     /// Frames per second from the header's frame time.

@@ -237,6 +237,8 @@ pub fn fast_ln(x: f32) -> f32 {
 }
 
 /// e^x for x in about [−87, 88], to ~2e-7 relative (Taylor series on a ±½·ln 2 remainder).
+// The two parts of ln 2 are written out in full, as Cody and Waite give them.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 pub fn fast_exp(x: f32) -> f32 {
     let x = x.clamp(-87.0, 88.0);

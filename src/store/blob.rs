@@ -8,7 +8,7 @@ pub fn f64s_to_f32_blob(values: &[f64]) -> Vec<u8> {
 }
 
 pub fn f32_blob_to_f64s(blob: &[u8]) -> Option<Vec<f64>> {
-    (blob.len() % 4 == 0).then(|| {
+    blob.len().is_multiple_of(4).then(|| {
         blob.chunks_exact(4)
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f64)
             .collect()
@@ -20,7 +20,7 @@ pub fn f64s_to_blob(values: &[f64]) -> Vec<u8> {
 }
 
 pub fn blob_to_f64s(blob: &[u8]) -> Option<Vec<f64>> {
-    (blob.len() % 8 == 0).then(|| {
+    blob.len().is_multiple_of(8).then(|| {
         blob.chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().expect("8-byte chunk")))
             .collect()

@@ -152,7 +152,7 @@ pub async fn ensure_bundled_library(pool: &SqlitePool, name: &str) -> Result<boo
         }
     }
     let dir = crate::config::bundled_library_dir();
-    let sources = sources::collect_sources(&[dir.clone()])
+    let sources = sources::collect_sources(std::slice::from_ref(&dir))
         .map_err(|e| IngestError::Bundled(format!("{}: {e:#}", dir.display())))?;
     ingest(pool, name, sources, &crate::graph::GraphParams::default()).await?;
     Ok(true)

@@ -49,9 +49,12 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
 }
 
 /// Manifests that may describe `path`: in its folder or the two above.
+/// A folder's manifest as read: its clips' metadata and the licence file it names.
+type ReadManifest = (HashMap<PathBuf, ClipMeta>, Option<PathBuf>);
+
 #[derive(Default)]
 struct Manifests {
-    loaded: HashMap<PathBuf, Option<(HashMap<PathBuf, ClipMeta>, Option<PathBuf>)>>,
+    loaded: HashMap<PathBuf, Option<ReadManifest>>,
 }
 
 impl Manifests {

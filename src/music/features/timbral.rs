@@ -79,10 +79,10 @@ pub fn frames(y: &[f32], sr: f64) -> TimbralFrames {
     });
     power_to_db(&mut melspec);
     let dct = dct_rows(N_MELS, N_MFCC);
-    for k in 0..N_MFCC {
-        out.mfcc[k] = melspec
+    for (coeffs, basis) in out.mfcc.iter_mut().zip(&dct).take(N_MFCC) {
+        *coeffs = melspec
             .chunks_exact(N_MELS)
-            .map(|row| dot(row, &dct[k]))
+            .map(|row| dot(row, basis))
             .collect();
     }
     // Zero crossings and RMS over the same centred frames (edge-padded, like librosa).
