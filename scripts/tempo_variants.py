@@ -46,9 +46,9 @@ def main():
         y, sr = sf.read(str(files[stem]), dtype="float32", always_2d=True)
         mono = y.mean(axis=1)
         for f in factors:
-            path = out / f"{stem}_x{f:g}.wav"
-            sf.write(str(path), mono, int(round(sr * f)), subtype="PCM_16")
-            print(f"{path}: {len(mono) / (sr * f):.1f} s at {int(round(sr * f))} Hz")
+            path, rate = out / f"{stem}_x{f:g}.wav", int(round(sr * f))
+            sf.write(str(path), mono, rate, subtype="PCM_16")
+            print(f"{path}: {len(mono) / rate:.1f} s at {rate} Hz")
 
 
 if __name__ == "__main__":

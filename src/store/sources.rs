@@ -48,10 +48,10 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Manifests that may describe `path`: in its folder or the two above.
 /// A folder's manifest as read: its clips' metadata and the licence file it names.
 type ReadManifest = (HashMap<PathBuf, ClipMeta>, Option<PathBuf>);
 
+/// Manifests that may describe `path`: in its folder or the two above.
 #[derive(Default)]
 struct Manifests {
     loaded: HashMap<PathBuf, Option<ReadManifest>>,
