@@ -44,7 +44,8 @@ def dance(args, db, tmp, track, strategy, seed):
                                 other, "--json"]))
             e.setdefault("other_beats", {})[pathlib.Path(d).name] = {
                 k: o[k] for k in ("bas_aist", "bas_aist_chance", "bas_aist_excess",
-                                  "bas_bailando_excess", "phase_concentration")}
+                                  "bas_aist_early_excess", "bas_bailando_excess",
+                                  "phase_concentration")}
     return e
 
 
@@ -95,11 +96,14 @@ def main():
 def tables(args, rows):
     print("### Beat alignment (measured from the written BVH)\n")
     print("| track | BPM | BAS matched | chance | excess matched | excess random (mean of 3) | "
+          "excess, stamped at the step's start, matched / random | "
           "Bailando excess matched | phase conc. matched | phase conc. random |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name, m, rs in rows:
         print(f"| {name} | {m['music_tempo_bpm']:.0f} | {fmt(m['bas_aist'])} | {fmt(m['bas_aist_chance'])} | "
               f"{m['bas_aist_excess']:+.3f} | {mean([r['bas_aist_excess'] for r in rs]):+.3f} | "
+              f"{m['bas_aist_early_excess']:+.3f} / "
+              f"{mean([r['bas_aist_early_excess'] for r in rs]):+.3f} | "
               f"{m['bas_bailando_excess']:+.3f} | {fmt(m['phase_concentration'], 2)} | "
               f"{fmt(mean([r['phase_concentration'] for r in rs]), 2)} |")
 
@@ -150,6 +154,9 @@ def tables(args, rows):
     summary("BAS chance (24 phase shifts)", lambda e: e["bas_aist_chance"])
     summary("BAS excess over chance", lambda e: e["bas_aist_excess"])
     summary("BAS excess, worst track", lambda e: e["bas_aist_excess"], min)
+    summary("BAS excess, motion beats stamped at the step's start",
+            lambda e: e["bas_aist_early_excess"])
+    summary("same, worst track", lambda e: e["bas_aist_early_excess"], min)
     summary("Bailando BAS excess", lambda e: e["bas_bailando_excess"])
     summary("phase concentration", lambda e: e["phase_concentration"])
     summary("energy r", lambda e: e["energy_correlation"])
@@ -184,19 +191,21 @@ def tables(args, rows):
         ob = lambda e: e.get("other_beats", {}).get(label)
         print(f"\n### Beat alignment against the beats in `{label}` (`--beats-dir`)\n")
         print("| track | BAS matched | chance | excess matched | excess random (mean of 3) | "
-              "phase conc. matched |")
-        print("|---|---|---|---|---|---|")
+              "excess stamped at the step's start, matched | phase conc. matched |")
+        print("|---|---|---|---|---|---|---|")
         for name, m, rs in other:
             o = ob(m)
             print(f"| {name} | {fmt(o['bas_aist'])} | {fmt(o['bas_aist_chance'])} | "
                   f"{o['bas_aist_excess']:+.3f} | "
                   f"{mean([ob(r)['bas_aist_excess'] for r in rs if ob(r)]):+.3f} | "
-                  f"{fmt(o['phase_concentration'], 2)} |")
+                  f"{o['bas_aist_early_excess']:+.3f} | {fmt(o['phase_concentration'], 2)} |")
         mo = mean([ob(m)["bas_aist_excess"] for _, m, _ in other])
         mr = mean([ob(r)["bas_aist_excess"] for _, _, rs in other for r in rs if ob(r)])
         worst = min(ob(m)["bas_aist_excess"] for _, m, _ in other)
+        me = mean([ob(m)["bas_aist_early_excess"] for _, m, _ in other])
         print(f"\n`{label}`: mean excess over {len(other)} tracks: matched {mo:+.3f}, "
-              f"random {mr:+.3f}; worst matched {worst:+.3f}.")
+              f"random {mr:+.3f}; worst matched {worst:+.3f}; matched, motion beats stamped "
+              f"at the step's start, {me:+.3f}.")
 
 if __name__ == "__main__":
     main()

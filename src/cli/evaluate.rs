@@ -127,6 +127,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         b.bas_aist_worst_case
     );
     println!(
+        "BAS (AIST++), motion beats stamped at the start of their frame step {:.3}, chance {:.3}, excess {:+.3}",
+        b.bas_aist_early, b.bas_aist_early_chance, b.bas_aist_early_excess
+    );
+    println!(
         "BAS (Bailando) {:.3}, chance {:.3}, excess {:+.3}; phase concentration {:.3} at phase {:.2}",
         b.bas_bailando,
         b.bas_bailando_chance,

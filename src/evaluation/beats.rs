@@ -7,6 +7,14 @@
 //! Bailando (Siyao et al. 2022): the envelope is Gaussian-smoothed (σ = 5
 //! frames at 60 fps), beats are order-1 minima, and the mean runs over the
 //! *music* beats instead.
+//!
+//! Where a motion beat is stamped: the speed `e(t)` is the motion of the frame step
+//! `t−1 → t`. FACT's code (`velocity[1:] = joints[1:] − joints[:-1]`) stamps a minimum at
+//! the step's end, frame t; Bailando's and EDGE's (`np.diff`, entry i the step
+//! `i → i+1`) at its start, frame t−1. At 30 fps the two stampings are 33 ms apart, which
+//! moves a score by as much as a real change of the dance does, so both are reported:
+//! [`bas_aist`] at the end (FACT), [`BeatScores::bas_aist_early`] at the start, and
+//! [`bas_bailando`] at the start, as Bailando's own code does.
 
 use serde::Serialize;
 
@@ -49,6 +57,15 @@ fn score(from: &[f64], to: &[f64]) -> f64 {
         / from.len() as f64
 }
 
+/// [`motion_beats_aist`] stamped at the start of their frame step, one frame earlier, as
+/// Bailando's and EDGE's code stamp motion beats.
+pub fn motion_beats_aist_early(envelope: &[f64], fps: f64) -> Vec<f64> {
+    motion_beats_aist(envelope, fps)
+        .into_iter()
+        .map(|t| (t - 1.0 / fps).max(0.0))
+        .collect()
+}
+
 /// AIST++/FACT BAS: mean over motion beats.
 pub fn bas_aist(motion_beats_s: &[f64], music_beats_s: &[f64]) -> f64 {
     score(motion_beats_s, music_beats_s)
@@ -82,7 +99,9 @@ fn gaussian_smooth(e: &[f64], sigma: f64) -> Vec<f64> {
 }
 
 /// Bailando BAS: mean over music beats of the distance to the nearest motion
-/// beat of the smoothed envelope (σ = 5 frames at 60 fps).
+/// beat of the smoothed envelope (σ = 5 frames at 60 fps), motion beats stamped at the
+/// start of their frame step as Bailando's code does (entry t of `envelope` is the step
+/// `t−1 → t`).
 pub fn bas_bailando(envelope: &[f64], fps: f64, music_beats_s: &[f64]) -> f64 {
     if envelope.is_empty() {
         return 0.0;
@@ -90,7 +109,7 @@ pub fn bas_bailando(envelope: &[f64], fps: f64, music_beats_s: &[f64]) -> f64 {
     let smooth = gaussian_smooth(envelope, 5.0 * fps / 60.0);
     let beats: Vec<f64> = local_minima(&smooth, 1)
         .into_iter()
-        .map(|i| i as f64 / fps)
+        .map(|i| (i as f64 - 1.0).max(0.0) / fps)
         .collect();
     score(music_beats_s, &beats)
 }
@@ -108,6 +127,11 @@ pub struct BeatScores {
     pub bas_aist_excess: f64,
     /// Worst case for a dance on the beat: music beats shifted by half a period.
     pub bas_aist_worst_case: f64,
+    /// The AIST++ score with motion beats stamped at the start of their frame step
+    /// ([`motion_beats_aist_early`]), its chance level the same way, and the excess.
+    pub bas_aist_early: f64,
+    pub bas_aist_early_chance: f64,
+    pub bas_aist_early_excess: f64,
     pub bas_bailando: f64,
     pub bas_bailando_chance: f64,
     pub bas_bailando_excess: f64,
@@ -133,15 +157,21 @@ impl BeatScores {
                 / CHANCE_SHIFTS as f64
         };
         let aist = |m: &[f64]| bas_aist(&motion, m);
+        let early_beats = motion_beats_aist_early(envelope, fps);
+        let early = |m: &[f64]| bas_aist(&early_beats, m);
         let bailando = |m: &[f64]| bas_bailando(envelope, fps, m);
         let (bas_aist_v, bas_bailando_v) = (aist(music_beats_s), bailando(music_beats_s));
         let (aist_chance, bailando_chance) = (chance(&aist), chance(&bailando));
+        let (early_v, early_chance) = (early(music_beats_s), chance(&early));
         let (concentration, mean_phase) = phase_statistics(&motion, music_beats_s);
         BeatScores {
             bas_aist: bas_aist_v,
             bas_aist_chance: aist_chance,
             bas_aist_excess: bas_aist_v - aist_chance,
             bas_aist_worst_case: aist(&shifted(0.5)),
+            bas_aist_early: early_v,
+            bas_aist_early_chance: early_chance,
+            bas_aist_early_excess: early_v - early_chance,
             bas_bailando: bas_bailando_v,
             bas_bailando_chance: bailando_chance,
             bas_bailando_excess: bas_bailando_v - bailando_chance,
@@ -245,15 +275,43 @@ mod tests {
     #[test]
     fn bailando_finds_minima_of_a_periodic_envelope() {
         let fps = 60.0;
-        // Speed minima every 0.5 s, at whole frames 0, 30, 60, ...
+        // Speed minima every 0.5 s, at entries 0, 30, 60, ...: the frame steps ending
+        // there, which Bailando's code stamps at the frame before.
         let e: Vec<f64> = (0..600)
             .map(|i| 1.0 - (2.0 * std::f64::consts::PI * 2.0 * i as f64 / fps).cos())
             .collect();
-        let off: Vec<f64> = (1..19).map(|k| 0.125 + 0.5 * k as f64).collect();
+        let step = 1.0 / fps;
+        let off: Vec<f64> = (1..19).map(|k| 0.125 + 0.5 * k as f64 - step).collect();
         let expected = (-(0.125f64).powi(2) / (2.0 * SIGMA_S * SIGMA_S)).exp();
         let s = bas_bailando(&e, fps, &off);
         assert!((s - expected).abs() < 1e-6, "{s} vs {expected}");
-        let on: Vec<f64> = (1..19).map(|k| 0.5 * k as f64).collect();
+        let on: Vec<f64> = (1..19).map(|k| 0.5 * k as f64 - step).collect();
         assert!((bas_bailando(&e, fps, &on) - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_two_stampings_of_a_motion_beat_are_one_frame_apart() {
+        let fps = 30.0;
+        // The slowest frame step of every 0.5 s cycle ends at frames 15, 30, ... (entry t
+        // of the envelope is the step t−1 → t).
+        let e: Vec<f64> = (0..450)
+            .map(|i| 1.0 - (2.0 * std::f64::consts::PI * 2.0 * i as f64 / fps).cos())
+            .collect();
+        let end = motion_beats_aist(&e, fps);
+        let start = motion_beats_aist_early(&e, fps);
+        assert_eq!(end.len(), start.len());
+        assert!(end.len() > 20);
+        for (a, b) in end.iter().zip(&start) {
+            assert!((a - b - 1.0 / fps).abs() < 1e-12 || *b == 0.0, "{a} {b}");
+        }
+        // Music beats on the steps' ends: FACT's stamping scores 1, the start's is a
+        // frame (33 ms) off every beat.
+        let music: Vec<f64> = end.clone();
+        let s = BeatScores::compute(&e, fps, &music);
+        assert!((s.bas_aist - 1.0).abs() < 1e-9, "{s:?}");
+        let d = 1.0 / fps;
+        let one_frame = (-d * d / (2.0 * SIGMA_S * SIGMA_S)).exp();
+        assert!((s.bas_aist_early - one_frame).abs() < 0.02, "{s:?}");
+        assert!(s.bas_aist_early_excess < s.bas_aist_excess);
     }
 }
