@@ -113,9 +113,10 @@ def tables(args, rows):
 
     print("\n### Expressing the music\n")
     print("| track | segments | energy r matched | energy r random | energy r, whole segments, "
-          "matched / random | energy variation matched / random | SSM r report | SSM r BVH | "
+          "matched / random | energy r, bars, matched / random | energy variation matched / random | "
+          "SSM r report | SSM r BVH | "
           "structure r matched | structure r random (3) | Mantel p | music SSMs agree | motion SSMs agree | styles |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, m, rs in rows:
         st = m.get("structure") or {}
         rst = [(r.get("structure") or {}).get("r") for r in rs]
@@ -124,6 +125,8 @@ def tables(args, rows):
               f"{fmt(mean([r['energy_correlation'] for r in rs]))} | "
               f"{fmt(m.get('energy_correlation_full'))} / "
               f"{fmt(mean([r.get('energy_correlation_full') for r in rs]))} | "
+              f"{fmt(m.get('energy_correlation_bars'))} / "
+              f"{fmt(mean([r.get('energy_correlation_bars') for r in rs]))} | "
               f"{fmt(m.get('energy_variation'), 2)} / "
               f"{fmt(mean([r.get('energy_variation') for r in rs]), 2)} | {fmt(report_ssm(m))} | "
               f"{fmt(m['ssm_correlation'])} | {fmt(st.get('r'))} | "
@@ -161,6 +164,7 @@ def tables(args, rows):
     summary("phase concentration", lambda e: e["phase_concentration"])
     summary("energy r", lambda e: e["energy_correlation"])
     summary("energy r, whole segments", lambda e: e.get("energy_correlation_full"))
+    summary("energy r, bars", lambda e: e.get("energy_correlation_bars"))
     summary("energy variation (CV of segment speed)", lambda e: e.get("energy_variation"))
     summary("SSM r, report", report_ssm)
     summary("SSM r, from the BVH", lambda e: e["ssm_correlation"])

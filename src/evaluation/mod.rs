@@ -49,6 +49,12 @@ pub struct Evaluation {
     /// its fade-out or the silence after it, where a dance that stops with the music is
     /// one point far from the others that can decide r alone.
     pub energy_correlation_full: Option<f64>,
+    /// The same at the bar: Pearson r over the 4-beat bars of the whole 16-beat segments
+    /// (each split in four) between the music's RMS over the bar (from the audio) and the
+    /// dance's mean joint speed; `None` without the audio or with fewer than 6 bars.
+    /// Matching chooses a window per segment, so this shows how far the dance follows
+    /// loudness inside a segment too.
+    pub energy_correlation_bars: Option<f64>,
     /// How much the dance's energy rises and falls: the coefficient of variation (standard
     /// deviation over mean) of its mean joint speed over the whole 16-beat segments;
     /// `None` with fewer than 3.
@@ -114,6 +120,8 @@ pub fn evaluate(
         energy_correlation: energy_correlation(music, &envelope, joints, fps, false),
         energy_correlation_full: energy_correlation(music, &envelope, joints, fps, true),
         energy_variation: energy_variation(music, &envelope, joints, fps),
+        energy_correlation_bars: audio
+            .and_then(|y| energy_correlation_bars(music, y, &envelope, joints, fps)),
         jerk_ratio: jerk_ratio(&joint_positions, fps),
         seam_jump_ratio: seam_jump_ratio(&joint_positions, fps, seams_s),
         foot_skating,
@@ -196,6 +204,60 @@ pub fn energy_correlation(
     full_only: bool,
 ) -> Option<f64> {
     let (loud, speed) = segment_energy(music, envelope, joints, fps, full_only);
+    crate::matching::correlation::pearson(&loud, &speed)
+}
+
+/// Beats per bar for [`energy_correlation_bars`].
+const BAR_BEATS: usize = 4;
+
+/// [`Evaluation::energy_correlation_bars`]: `samples` mono at the analysis rate.
+pub fn energy_correlation_bars(
+    music: &MusicAnalysis,
+    samples: &[f32],
+    envelope: &[f64],
+    joints: usize,
+    fps: f64,
+) -> Option<f64> {
+    let sr = music.sample_rate as f64;
+    let (mut loud, mut speed) = (Vec::new(), Vec::new());
+    for seg in music
+        .segments
+        .iter()
+        .filter(|s| s.beat_count == crate::music::BEATS_PER_SEGMENT)
+    {
+        for bar in 0..crate::music::BEATS_PER_SEGMENT / BAR_BEATS {
+            let first = seg.first_beat + bar * BAR_BEATS;
+            let (Some(&t0), Some(&t1)) = (
+                music.beats_s.get(first),
+                music.beats_s.get(first + BAR_BEATS),
+            ) else {
+                continue;
+            };
+            let (a, b) = (
+                ((t0 * sr) as usize).min(samples.len()),
+                ((t1 * sr) as usize).min(samples.len()),
+            );
+            let (fa, fb) = (
+                ((t0 * fps).round() as usize).min(envelope.len()),
+                ((t1 * fps).round() as usize).min(envelope.len()),
+            );
+            if b <= a || fb <= fa {
+                continue;
+            }
+            let ms = samples[a..b]
+                .iter()
+                .map(|&v| (v as f64).powi(2))
+                .sum::<f64>()
+                / (b - a) as f64;
+            loud.push(ms.sqrt());
+            speed.push(
+                envelope[fa..fb].iter().sum::<f64>() / (fb - fa) as f64 / joints.max(1) as f64,
+            );
+        }
+    }
+    if loud.len() < 6 {
+        return None;
+    }
     crate::matching::correlation::pearson(&loud, &speed)
 }
 
@@ -299,6 +361,42 @@ mod energy_tests {
                 std::iter::repeat_n(2.0 * v, ((s.end_s - s.start_s) * 10.0) as usize)
             })
             .collect()
+    }
+
+    #[test]
+    fn bar_energy_r_follows_loudness_inside_the_segments() {
+        // Three whole segments and a short tail, beats 1 s apart: 12 bars of 4 s whose
+        // loudness rises and falls inside each segment, not between them.
+        let m = song(&[(16, -20.0), (16, -20.0), (16, -20.0), (4, -20.0)]);
+        let amp = |bar: usize| [0.1f32, 0.4, 0.2, 0.8][bar % 4];
+        let sr = crate::music::SAMPLE_RATE as usize;
+        let samples: Vec<f32> = (0..52 * sr)
+            .map(|i| {
+                let bar = i / (4 * sr);
+                amp(bar) * (i as f32 * 0.05).sin()
+            })
+            .collect();
+        // An envelope at 10 fps (2 joints): the dance's speed per bar.
+        let per_bar = |follow: bool| -> Vec<f64> {
+            (0..520)
+                .map(|f| {
+                    let a = amp(f / 40) as f64;
+                    2.0 * if follow { 1.0 + a } else { 2.0 - a }
+                })
+                .collect()
+        };
+        let r = energy_correlation_bars(&m, &samples, &per_bar(true), 2, 10.0).unwrap();
+        assert!(r > 0.99, "{r}");
+        let r = energy_correlation_bars(&m, &samples, &per_bar(false), 2, 10.0).unwrap();
+        assert!(r < -0.99, "{r}");
+        // Every segment is as loud as the others: the 16-beat measure has nothing to see.
+        assert_eq!(energy_correlation(&m, &per_bar(true), 2, 10.0, true), None);
+        // Too few bars: no value.
+        let short = song(&[(16, -20.0), (4, -20.0)]);
+        assert_eq!(
+            energy_correlation_bars(&short, &samples, &per_bar(true), 2, 10.0),
+            None
+        );
     }
 
     #[test]
