@@ -174,6 +174,11 @@ pub const BEAT_WEIGHT: f64 = CORRELATION_WEIGHT;
 /// `STYLE_WEIGHT · ln e`, so that how much of a style the library holds does not decide the
 /// dance's style (docs/matching.md, "Style prior"; docs/evaluation.md measures it).
 pub const STYLE_WEIGHT: f64 = 0.75;
+/// Weight of the energy-inside-a-segment term (`matching::profile`): one correlation
+/// pair's worth (the default model has four), so that a window whose speed rises and
+/// falls against the music's bars by one spread on every bar costs what a deviation of
+/// one standard deviation on one pair does.
+pub const PROFILE_WEIGHT: f64 = CORRELATION_WEIGHT / 4.0;
 /// Beam of the search: wide, with at most two states per last window, so that the
 /// states kept differ in the window they end on (both terms need choice).
 pub const BEAM_WIDTH: usize = 1000;
@@ -221,6 +226,11 @@ pub fn plan(
     let segment_s = segment_length_s(&segs);
     let features: Vec<Vec<f64>> = music.segments.iter().map(|s| s.features.clone()).collect();
     let energy: Vec<Vec<f64>> = music.segments.iter().map(|s| s.energy.to_vec()).collect();
+    let bars: Vec<Vec<f64>> = music
+        .segments
+        .iter()
+        .map(|s| s.bar_loudness_db.clone())
+        .collect();
     let stats = crate::music::corpus_stats();
     let on_beat = crate::graph::on_beat::on_beat_shares(&library.graph, |c| {
         library
@@ -234,6 +244,7 @@ pub fn plan(
             features: &features,
             stats: (&stats.mean, &stats.std),
             energy: &energy,
+            bars: &bars,
         },
         &library.model,
         opts.strategy,
@@ -248,6 +259,7 @@ pub fn plan(
             correlation_weight: CORRELATION_WEIGHT,
             beat_weight: BEAT_WEIGHT,
             style_weight: STYLE_WEIGHT,
+            profile_weight: PROFILE_WEIGHT,
             diversity: CANDIDATE_DIVERSITY,
             beam_width: BEAM_WIDTH,
             per_node: PER_NODE,

@@ -225,6 +225,7 @@ fn example_pair_from_a_music_analysis() {
         beat_count: 16,
         features: vec![i as f64; 30],
         energy: Default::default(),
+        bar_loudness_db: Vec::new(),
     };
     let analysis = MusicAnalysis {
         duration_s: 24.0,

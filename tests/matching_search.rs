@@ -4,7 +4,7 @@ use dancegraph::generate::{self, Strategy};
 use dancegraph::graph::{Edge, MotionGraph, Node};
 use dancegraph::matching::exhaustive::exhaustive_search;
 use dancegraph::matching::{
-    beam_search, choose_path, default_model, search, ssm, style_prior, BeamOptions,
+    beam_search, choose_path, default_model, search, search_with, ssm, style_prior, BeamOptions,
     CorrelationModel, MatchError, MatchOptions, MotionSpace,
 };
 use rand::{Rng, SeedableRng};
@@ -672,5 +672,83 @@ fn gap_table() {
                 base + spread - 1, g.mean, g.max, g.exact, g.total
             );
         }
+    }
+}
+
+/// The energy-inside-a-segment term steers the search to windows whose speed rises and
+/// falls with the music's bars, and is inert at weight 0 or without bar profiles.
+#[test]
+fn profile_term_prefers_windows_that_follow_the_bars() {
+    use dancegraph::matching::profile::{Profile, Profiles};
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let space =
+        MotionSpace::from_parts(rows(&mut rng, 60, 37), adjacency(&mut rng, 60, 6), 1 << 20)
+            .unwrap();
+    let music = rows(&mut rng, 8, 30);
+    let none = CorrelationModel {
+        name: "none".into(),
+        provenance: String::new(),
+        pairs: vec![],
+    };
+    let run = |music_bars: &[Option<Profile>], nodes: &[Option<Profile>], profile_weight: f64| {
+        let opts = MatchOptions {
+            profile_weight,
+            ..MatchOptions::default()
+        };
+        search_with(
+            &space,
+            &music,
+            &music,
+            (&[], &[]),
+            Profiles {
+                music: music_bars,
+                nodes,
+            },
+            &none,
+            Strategy::Matched,
+            0,
+            &opts,
+        )
+        .unwrap()
+    };
+    let plain = run(&[], &[], 0.0);
+    // Every segment's bars rise and fall; the windows the plain search chose do the
+    // opposite, every other window follows.
+    let bars = vec![Some([-1.0, 1.0, -1.0, 1.0]); music.len()];
+    let mut nodes = vec![Some([-1.0, 1.0, -1.0, 1.0]); space.len()];
+    for &i in &plain.path {
+        nodes[i] = Some([1.0, -1.0, 1.0, -1.0]);
+    }
+    assert_eq!(
+        run(&bars, &nodes, 0.0).path,
+        plain.path,
+        "weight 0 changes nothing"
+    );
+    assert_eq!(run(&[], &nodes, 1.0).path, plain.path, "no bars, no term");
+    let steered = run(&bars, &nodes, 1.0);
+    assert!(
+        steered.path.iter().all(|&i| !plain.path.contains(&i)),
+        "{:?} against {:?}",
+        steered.path,
+        plain.path
+    );
+    // Profiles for the wrong number of segments or windows are refused.
+    let opts = MatchOptions {
+        profile_weight: 1.0,
+        ..MatchOptions::default()
+    };
+    for (m, n) in [(&bars[..3], &nodes[..]), (&bars[..], &nodes[..3])] {
+        let bad = search_with(
+            &space,
+            &music,
+            &music,
+            (&[], &[]),
+            Profiles { music: m, nodes: n },
+            &none,
+            Strategy::Matched,
+            0,
+            &opts,
+        );
+        assert!(bad.is_err());
     }
 }

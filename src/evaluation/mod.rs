@@ -331,6 +331,7 @@ mod energy_tests {
                         loudness_db: db,
                         onset_mean: 0.0,
                     },
+                    bar_loudness_db: Vec::new(),
                 };
                 start += beats as f64;
                 first += beats;

@@ -13,6 +13,7 @@ pub mod correlation;
 pub mod default_model;
 pub mod exhaustive;
 pub mod normalize;
+pub mod profile;
 pub mod random_walk;
 pub mod song;
 pub mod space;
@@ -62,6 +63,10 @@ pub struct MatchOptions {
     /// window's cost in nats for the share of the offered windows its style holds
     /// (`song::style_prior`); 0 leaves it out, and a song graph of one style has none.
     pub style_weight: f64,
+    /// Weight of the energy-inside-a-segment term inside the search and in step 2: per
+    /// segment, the mean absolute difference between the music's bar profile and the
+    /// window's (`profile`); 0 leaves it out.
+    pub profile_weight: f64,
     /// Candidates differ from each other in at least this fraction of segments.
     pub diversity: f64,
     /// Use rayon inside the search.
@@ -82,6 +87,7 @@ impl Default for MatchOptions {
             correlation_weight: 0.0,
             beat_weight: 0.0,
             style_weight: 0.0,
+            profile_weight: 0.0,
             diversity: b.diversity,
             parallel: b.parallel,
             cancel: b.cancel,
@@ -124,6 +130,9 @@ impl MatchOptions {
         }
         if !(self.style_weight.is_finite() && self.style_weight >= 0.0) {
             return bad("style_weight must be a finite number >= 0");
+        }
+        if !(self.profile_weight.is_finite() && self.profile_weight >= 0.0) {
+            return bad("profile_weight must be a finite number >= 0");
         }
         if !(0.0..=1.0).contains(&self.diversity) {
             return bad("diversity must be within 0..=1");
@@ -262,9 +271,24 @@ struct Deviation<'a> {
     /// divided by the segment count).
     prior: &'a [f64],
     style_weight: f64,
+    /// Bar profiles of the segments and the local nodes, with their weight (already
+    /// divided by the segment count); no music profiles: no term.
+    profiles: profile::Profiles<'a>,
+    profile_weight: f64,
 }
 
 impl Deviation<'_> {
+    /// The energy-inside-a-segment term of `node` on segment `t`.
+    fn profile(&self, t: usize, node: usize) -> f64 {
+        match self.profiles.music.get(t).copied().flatten() {
+            Some(m) if self.profile_weight > 0.0 => {
+                self.profile_weight
+                    * profile::distance(&m, self.profiles.nodes.get(node).and_then(Option::as_ref))
+            }
+            _ => 0.0,
+        }
+    }
+
     /// The beat term and the style prior of a node (0 where they are not known): what a
     /// node costs wherever it is put.
     fn node(&self, node: usize) -> f64 {
@@ -278,7 +302,7 @@ impl Deviation<'_> {
 
 impl StepCost for Deviation<'_> {
     fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64 {
-        let fixed = self.node(node);
+        let fixed = self.node(node) + self.profile(t, node);
         if self.weight == 0.0 {
             return fixed;
         }
@@ -339,7 +363,48 @@ pub fn search(
     seed: u64,
     opts: &MatchOptions,
 ) -> Result<MatchResult, MatchError> {
+    search_with(
+        space,
+        music,
+        correlates,
+        (off_beat, prior),
+        profile::Profiles::default(),
+        model,
+        strategy,
+        seed,
+        opts,
+    )
+}
+
+/// [`search`] with the bar profiles of the segments and of the local nodes (each empty or
+/// one per segment / node) for the energy-inside-a-segment term.
+#[allow(clippy::too_many_arguments)]
+pub fn search_with(
+    space: &MotionSpace,
+    music: &[Vec<f64>],
+    correlates: &[Vec<f64>],
+    (off_beat, prior): (&[f64], &[f64]),
+    profiles: profile::Profiles<'_>,
+    model: &CorrelationModel,
+    strategy: Strategy,
+    seed: u64,
+    opts: &MatchOptions,
+) -> Result<MatchResult, MatchError> {
     opts.validate()?;
+    if !profiles.music.is_empty() && profiles.music.len() != music.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} segments but {} bar profiles",
+            music.len(),
+            profiles.music.len()
+        )));
+    }
+    if !profiles.nodes.is_empty() && profiles.nodes.len() != space.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} nodes but {} window profiles",
+            space.len(),
+            profiles.nodes.len()
+        )));
+    }
     if music.is_empty() || correlates.len() != music.len() {
         return Err(MatchError::NoSegments);
     }
@@ -395,6 +460,7 @@ pub fn search(
             let correlate = opts.correlation_weight > 0.0 && !model.pairs.is_empty();
             let beat = opts.beat_weight > 0.0 && !off_beat.is_empty();
             let styled = opts.style_weight > 0.0 && !prior.is_empty();
+            let profiled = opts.profile_weight > 0.0 && !profiles.music.is_empty();
             let cost = Deviation {
                 model,
                 music: correlates,
@@ -408,8 +474,15 @@ pub fn search(
                 beat_weight: opts.beat_weight / segments as f64,
                 prior: if styled { prior } else { &[] },
                 style_weight: opts.style_weight / segments as f64,
+                profiles,
+                profile_weight: if profiled {
+                    opts.profile_weight / segments as f64
+                } else {
+                    0.0
+                },
             };
-            let extra: Option<&dyn StepCost> = (correlate || beat || styled).then_some(&cost);
+            let extra: Option<&dyn StepCost> =
+                (correlate || beat || styled || profiled).then_some(&cost);
             let found = beam_search_with(space, &music_ssm, segments, extra, &opts.beam());
             opts.cancel.check()?;
             if found.is_empty() {
@@ -429,7 +502,11 @@ pub fn search(
             };
             let step2 = |path: &[usize]| {
                 let d = model.deviation(correlates, &motion_rows(path)) * deviation_weight;
-                d + path.iter().map(|&i| cost.node(i)).sum::<f64>()
+                d + path
+                    .iter()
+                    .enumerate()
+                    .map(|(t, &i)| cost.node(i) + cost.profile(t, i))
+                    .sum::<f64>()
             };
             let (rank, best) = found
                 .into_iter()

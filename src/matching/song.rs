@@ -56,6 +56,9 @@ pub struct SongGraph {
     pub off_beat: Vec<f64>,
     /// Style prior of each local node in nats ([`style_prior`]; empty: one style).
     pub prior: Vec<f64>,
+    /// Bar profile of each local node (`profile::window_profile`), scaled by their spread
+    /// over the song graph.
+    pub profile: Vec<Option<super::profile::Profile>>,
 }
 
 impl SongGraph {
@@ -221,6 +224,11 @@ pub fn song_graph(
         space = space.with_last(last.iter().map(|r| stats.normalise(r)).collect())?;
     }
     let prior = style_prior(graph, &nodes);
+    let mut profile: Vec<_> = nodes
+        .iter()
+        .map(|&g| super::profile::window_profile(graph, g))
+        .collect();
+    super::profile::normalise(&mut profile, 0.0);
     Ok(SongGraph {
         nodes,
         speeds,
@@ -229,6 +237,7 @@ pub fn song_graph(
         band,
         off_beat,
         prior,
+        profile,
     })
 }
 
@@ -315,6 +324,10 @@ pub struct SongMusic<'a> {
     /// Energy descriptors (`music::ENERGY_NAMES`), z-scored within the song: what matters
     /// is where this song gets louder, not how loud it is against other music.
     pub energy: &'a [Vec<f64>],
+    /// Per segment, its bars' loudness in dB (`music::MusicSegment::bar_loudness_db`;
+    /// empty rows for the short ones, an empty slice for none): the energy-inside-a-segment
+    /// term (`profile`).
+    pub bars: &'a [Vec<f64>],
 }
 
 /// The chosen path (graph nodes) and what the song graph offered.
@@ -358,12 +371,21 @@ pub fn match_song(
         .zip(&energy)
         .map(|(a, b)| a.iter().chain(b).copied().collect())
         .collect();
-    let mut result = super::search(
+    let mut bars: Vec<_> = music
+        .bars
+        .iter()
+        .map(|b| super::profile::music_profile(b))
+        .collect();
+    super::profile::normalise(&mut bars, super::profile::MUSIC_FLOOR_DB);
+    let mut result = super::search_with(
         &song.space,
         &z,
         &correlates,
-        &song.off_beat,
-        &song.prior,
+        (&song.off_beat, &song.prior),
+        super::profile::Profiles {
+            music: &bars,
+            nodes: &song.profile,
+        },
         model,
         strategy,
         seed,

@@ -89,7 +89,14 @@ pub struct MusicSegment {
     /// Loudness and onset density of the segment (not among the 30; used for energy).
     #[serde(default)]
     pub energy: SegmentEnergy,
+    /// Mean frame RMS in dB over each of its bars of [`BAR_BEATS`] beats, in order; empty
+    /// for a segment shorter than 16 beats. How loudness moves inside the segment.
+    #[serde(default)]
+    pub bar_loudness_db: Vec<f64>,
 }
+
+/// Beats per bar of [`MusicSegment::bar_loudness_db`].
+pub const BAR_BEATS: usize = 4;
 
 /// How loud and how busy a segment is.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -338,6 +345,17 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         features::pitch::features(&pitch, pframe(start_s), pframe(end_s), &mut f);
         debug_assert_eq!(f.len(), 30);
         let energy = segment_energy(&timbral.rms, &bt.onset, a, b);
+        let bar_loudness_db = if count == BEATS_PER_SEGMENT {
+            (0..BEATS_PER_SEGMENT / BAR_BEATS)
+                .map(|k| {
+                    let t = |i: usize| beats_s.get(first + i).copied().unwrap_or(end_s);
+                    let (fa, fb) = (frame(t(k * BAR_BEATS)), frame(t((k + 1) * BAR_BEATS)));
+                    segment_energy(&timbral.rms, &bt.onset, fa, fb).loudness_db
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         for v in f.iter_mut() {
             if !v.is_finite() {
                 *v = 0.0;
@@ -350,6 +368,7 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
             beat_count: count,
             features: f,
             energy,
+            bar_loudness_db,
         });
         first += count;
     }
