@@ -11,7 +11,7 @@ use dancegraph::generate::{self, GenerateOptions, Strategy};
 use dancegraph::motion::accents::summed_speed;
 use dancegraph::motion::{self, fk, Clip};
 use dancegraph::store::{self, Library};
-use dancegraph::synthesis::align::{align, BeatGrid};
+use dancegraph::synthesis::align::{fit, BeatGrid, Stretch};
 use dancegraph::synthesis::SpeedLimits;
 
 /// The bundled library, ingested once per test binary.
@@ -54,9 +54,9 @@ fn evaluate(m: &dancegraph::music::MusicAnalysis, y: &[f32], clip: &Clip) -> Eva
 }
 
 /// At its own tempo, the warp pins a clip's accents (its AIST++ motion beats: the strict
-/// speed minima within ±1/6 s) to the beats: the BAS of the minima against the pinned
-/// frames exceeds its chance level by at least 0.25 for every clip in the graph, and is
-/// at least 0.7 for the median clip.
+/// speed minima within ±1/6 s) to the beats: the BAS of the minima against the frames
+/// the fitted warp shows on the beats exceeds its chance level by at least 0.25 for
+/// every clip in the graph, and is at least 0.7 for the median clip.
 #[test]
 fn every_clip_in_the_graph_has_its_accents_on_the_beats_it_is_warped_with() {
     let lib = library();
@@ -87,18 +87,25 @@ fn every_clip_in_the_graph_has_its_accents_on_the_beats_it_is_warped_with() {
             .map(|i| (c0 + (c1 - c0) * i as f64 / (beats - 1) as f64) / clip.fps)
             .collect();
         let strengths = vec![1.0; times.len()];
-        let knots = align(
+        // The warp synthesis fits to the run; every beat of the run falls where it puts
+        // it (a beat between two pins too, as in the written dance).
+        let fitted = fit(
             BeatGrid {
                 times: &times,
                 strengths: &strengths,
             },
-            c0,
-            c1,
-            &clip.accents,
-            clip.fps,
+            Stretch {
+                c0,
+                c1,
+                accents: &clip.accents,
+                fps: clip.fps,
+            },
             SpeedLimits::default(),
         );
-        let warped: Vec<f64> = knots.iter().map(|k| k.frame / clip.fps).collect();
+        let warped: Vec<f64> = times
+            .iter()
+            .map(|&t| fitted.warp.frame_at(t) / clip.fps)
+            .collect();
         // The clip's own speed minima, found afresh from its frames.
         let frames = Clip {
             skeleton: lib.skeleton.clone(),
@@ -828,17 +835,15 @@ fn features_as_rendered_follow_the_speed() {
 
 /// Between its beats a dance plays within the playback limits (0.67–1.5×), also where
 /// the pins ask for more than a C¹ warp can give (a slow step between two fast ones):
-/// there the warp lets a pin go, and the report counts it.
+/// there the warp lets a pin go, and the report counts it. Narrowing the steps
+/// (`align::fit`) leaves such runs rare (69 pins let go in about 10,800 on the bundled
+/// tracks), so the dance and twelve random walks of one song are played.
 #[test]
 fn a_dance_plays_within_the_playback_limits_letting_pins_go_where_needed() {
     let (bytes, _, _) = music("music/mirror_30s.ogg");
     let mut released = 0;
-    for (strategy, seed) in [
-        (Strategy::Matched, 0),
-        (Strategy::Random, 0),
-        (Strategy::Random, 1),
-        (Strategy::Random, 2),
-    ] {
+    let walks = (0..12).map(|seed| (Strategy::Random, seed));
+    for (strategy, seed) in std::iter::once((Strategy::Matched, 0)).chain(walks) {
         let (_, report) = dance(
             &bytes,
             &GenerateOptions {
@@ -858,5 +863,5 @@ fn a_dance_plays_within_the_playback_limits_letting_pins_go_where_needed() {
         );
         released += w["released_pins"].as_u64().unwrap();
     }
-    assert!(released > 0, "no pin let go on these four dances");
+    assert!(released > 0, "no pin let go on these thirteen dances");
 }

@@ -15,8 +15,14 @@
 //! accent lands where the straight line between its neighbouring pins puts it, `d_j` from
 //! the nearest beat, and σ = 50 ms is the tolerance of the beat-alignment score. The best
 //! chain becomes the knots of the warp.
+//!
+//! The programme bounds each step's mean speed, but the warp is a C¹ cubic that eases into
+//! every pinned accent, so a step near the top of the limits peaks above it and the fit
+//! lets a pin go (`Warp::within_limits`), which moves every beat around it. [`fit`] then
+//! runs the programme again with the steps' bounds narrowed, and keeps the chain whose
+//! fitted warp puts the most accent weight on the beats.
 
-use super::timewarp::{Knot, SpeedLimits};
+use super::timewarp::{Knot, SpeedLimits, Warp};
 use crate::motion::Accent;
 
 /// Tolerance of a beat hit, seconds (the BAS σ).
@@ -26,6 +32,11 @@ pub const SMOOTHNESS: f64 = 2.0;
 /// An accent is considered for the beats up to this many beat periods from where a
 /// constant speed would put it.
 const REACH_BEATS: f64 = 1.5;
+/// Narrowings of the steps' speed bounds (in log speed, about the middle of the limits)
+/// that [`fit`] tries while the fit of the chain before lets pins go. An eased accent
+/// between two steps of one speed makes the cubic peak at about 1.15× the step's mean
+/// (`timewarp`), so 0.8 is enough room for a step beside one eased pin at the top.
+const NARROWINGS: [f64; 3] = [1.0, 0.9, 0.8];
 
 /// Music beats of the stretch: times (the first and last are its ends) and strengths in
 /// `[0, 1]` (1 = the song's strong beats).
@@ -33,6 +44,16 @@ const REACH_BEATS: f64 = 1.5;
 pub struct BeatGrid<'a> {
     pub times: &'a [f64],
     pub strengths: &'a [f64],
+}
+
+/// The stretch of clip a run plays: frames `[c0, c1]` at `fps`, and the clip's accents
+/// (in frame order; those outside the stretch are ignored).
+#[derive(Debug, Clone, Copy)]
+pub struct Stretch<'a> {
+    pub c0: f64,
+    pub c1: f64,
+    pub accents: &'a [Accent],
+    pub fps: f64,
 }
 
 fn miss(d: f64) -> f64 {
@@ -52,16 +73,15 @@ fn nearest(t: f64, times: &[f64]) -> f64 {
     d
 }
 
-/// Knots pinning accents of clip frames `[c0, c1]` (at `fps`) to the beats of `grid`.
-/// Falls back to the two end knots when no chain keeps within the limits.
-pub fn align(
-    grid: BeatGrid<'_>,
-    c0: f64,
-    c1: f64,
-    accents: &[Accent],
-    fps: f64,
-    limits: SpeedLimits,
-) -> Vec<Knot> {
+/// Knots pinning the stretch's accents to the beats of `grid`. Falls back to the two end
+/// knots when no chain keeps within the limits.
+pub fn align(grid: BeatGrid<'_>, stretch: Stretch<'_>, limits: SpeedLimits) -> Vec<Knot> {
+    let Stretch {
+        c0,
+        c1,
+        accents,
+        fps,
+    } = stretch;
     let b = grid.times;
     let n = b.len();
     let ends = vec![
@@ -161,6 +181,84 @@ pub fn align(
     knots
 }
 
+/// A stretch's warp: the knots of the chain that survive the C¹ fit, the warp through
+/// them, and how many pins the fit let go.
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    pub warp: Warp,
+    pub knots: Vec<Knot>,
+    pub released: usize,
+}
+
+/// The warp that pins the stretch's accents to the beats of `grid` within `limits`:
+/// [`align`]'s chain fitted by `Warp::within_limits`, and, where that fit lets
+/// pins go, the chains of narrower step bounds ([`NARROWINGS`]) fitted too; the one whose
+/// warp lands the most accent weight on beats ([`landed`]) wins, the first on a tie.
+pub fn fit(grid: BeatGrid<'_>, stretch: Stretch<'_>, limits: SpeedLimits) -> Fitted {
+    let mut best: Option<(f64, Fitted)> = None;
+    let mid = (limits.min * limits.max).sqrt();
+    for narrow in NARROWINGS {
+        let bounds = SpeedLimits {
+            min: mid * (limits.min / mid).powf(narrow),
+            max: mid * (limits.max / mid).powf(narrow),
+        };
+        let chain = align(grid, stretch, bounds);
+        let chosen = chain.len();
+        let (warp, knots) = Warp::within_limits(&chain, stretch.fps, limits);
+        let released = chosen - knots.len();
+        let score = landed(&warp, grid, stretch);
+        if best.as_ref().is_none_or(|(b, _)| score > *b + 1e-9) {
+            best = Some((
+                score,
+                Fitted {
+                    warp,
+                    knots,
+                    released,
+                },
+            ));
+        }
+        if released == 0 {
+            break;
+        }
+    }
+    best.expect("NARROWINGS is not empty").1
+}
+
+/// Accent weight the warp lands on beats: `Σ w_k·(½ + ½·s_i)·exp(−d_k² / 2σ²)` over the
+/// accents strictly inside the stretch, `d_k` from the music time the warp shows accent
+/// `k` at to the nearest beat `i`: the programme's gain, scored on the fitted warp.
+pub fn landed(warp: &Warp, grid: BeatGrid<'_>, stretch: Stretch<'_>) -> f64 {
+    let b = grid.times;
+    let (t0, t1) = (warp.start().0, warp.end().0);
+    stretch
+        .accents
+        .iter()
+        .filter(|a| a.frame > stretch.c0 && a.frame < stretch.c1)
+        .map(|a| {
+            // The warp is monotone: bisect for the time that shows the accent's frame.
+            let (mut lo, mut hi) = (t0, t1);
+            for _ in 0..48 {
+                let mid = 0.5 * (lo + hi);
+                if warp.frame_at(mid) < a.frame {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let t = 0.5 * (lo + hi);
+            let i = b.partition_point(|&x| x < t);
+            let near = [i.checked_sub(1), (i < b.len()).then_some(i)]
+                .into_iter()
+                .flatten()
+                .min_by(|&x, &y| (b[x] - t).abs().total_cmp(&(b[y] - t).abs()));
+            near.map_or(0.0, |i| {
+                let s = grid.strengths.get(i).copied().unwrap_or(1.0);
+                a.weight * (0.5 + 0.5 * s) * (1.0 - miss(b[i] - t))
+            })
+        })
+        .sum()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -183,10 +281,12 @@ mod tests {
                 times: &beats,
                 strengths: &strengths,
             },
-            0.0,
-            240.0,
-            &accents,
-            60.0,
+            Stretch {
+                c0: 0.0,
+                c1: 240.0,
+                accents: &accents,
+                fps: 60.0,
+            },
             SpeedLimits::default(),
         );
         let pinned: Vec<&Knot> = k.iter().filter(|k| k.accent).collect();
@@ -212,10 +312,12 @@ mod tests {
                 times: &beats,
                 strengths: &strengths,
             },
-            0.0,
-            120.0,
-            &accents,
-            60.0,
+            Stretch {
+                c0: 0.0,
+                c1: 120.0,
+                accents: &accents,
+                fps: 60.0,
+            },
             SpeedLimits::default(),
         );
         let pinned = k.iter().filter(|k| k.accent).count();
@@ -237,10 +339,12 @@ mod tests {
                     times: &beats,
                     strengths: &strengths,
                 },
-                0.0,
-                192.0,
-                &accents,
-                60.0,
+                Stretch {
+                    c0: 0.0,
+                    c1: 192.0,
+                    accents: &accents,
+                    fps: 60.0,
+                },
                 SpeedLimits::default(),
             );
             let on = |parity: usize| {
@@ -257,5 +361,65 @@ mod tests {
                 "{strong}: {on_strong} vs {on_weak}"
             );
         }
+    }
+
+    #[test]
+    fn fit_lands_at_least_what_the_first_chain_does_and_more_where_pins_were_let_go() {
+        // 200 runs of 16 beats of 0.5 s over a clip at 60 fps, accents jittered about a
+        // pulse a little faster or slower than the beat (steps near the speed limits).
+        let mut seed = 7u64;
+        let mut uniform = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let beats: Vec<f64> = (0..17).map(|i| 0.5 * i as f64).collect();
+        let strengths = vec![1.0; beats.len()];
+        let grid = BeatGrid {
+            times: &beats,
+            strengths: &strengths,
+        };
+        let limits = SpeedLimits::default();
+        let (mut better, mut released_before, mut released_after) = (0, 0, 0);
+        for _ in 0..200 {
+            let pulse = 30.0 * (0.8 + 0.5 * uniform());
+            let c1 = 16.0 * 30.0 * (0.85 + 0.3 * uniform());
+            let mut accents = Vec::new();
+            let mut f = pulse * uniform();
+            while f < c1 {
+                accents.push(Accent {
+                    frame: f + 8.0 * (uniform() - 0.5),
+                    weight: 0.2 + 0.8 * uniform(),
+                });
+                f += pulse * (0.6 + 0.8 * uniform());
+            }
+            let stretch = Stretch {
+                c0: 0.0,
+                c1,
+                accents: &accents,
+                fps: 60.0,
+            };
+            let chain = align(grid, stretch, limits);
+            let (warp, kept) = Warp::within_limits(&chain, 60.0, limits);
+            let first = landed(&warp, grid, stretch);
+            let fitted = fit(grid, stretch, limits);
+            let now = landed(&fitted.warp, grid, stretch);
+            assert!(now >= first - 1e-9, "{now} < {first}");
+            // The fitted warp stays within the limits between the run's ends.
+            for k in 0..=800 {
+                let v = fitted.warp.rate_at(8.0 * k as f64 / 800.0) / 60.0;
+                assert!(v >= limits.min - 1e-6 && v <= limits.max + 1e-6, "{v}");
+            }
+            released_before += chain.len() - kept.len();
+            released_after += fitted.released;
+            better += usize::from(now > first + 1e-9);
+        }
+        assert!(released_before > 0, "no run had pins let go");
+        assert!(better > 0, "narrower steps never landed more");
+        assert!(
+            released_after < released_before,
+            "{released_after} vs {released_before}"
+        );
     }
 }

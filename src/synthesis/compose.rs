@@ -8,7 +8,7 @@
 use glam::DQuat;
 use serde::Serialize;
 
-use super::align::{align, BeatGrid};
+use super::align::{fit, BeatGrid, Stretch};
 use super::pose::{blend_weight, Pose};
 use super::rest::Rest;
 use super::timewarp::{Knot, SpeedLimits, Warp};
@@ -294,24 +294,23 @@ fn build_runs(
             beats.extend_from_slice(&s.beats[skip..]);
             strengths.extend_from_slice(&s.strengths[skip..]);
         }
-        let knots = align(
-            BeatGrid {
-                times: &beats,
-                strengths: &strengths,
-            },
+        let grid = BeatGrid {
+            times: &beats,
+            strengths: &strengths,
+        };
+        let accents = src.accents_of(first.clip);
+        let stretch = Stretch {
             c0,
             c1,
-            src.accents_of(first.clip),
-            clip.fps,
-            opts.limits,
-        );
-        let accents = src
-            .accents_of(first.clip)
+            accents,
+            fps: clip.fps,
+        };
+        let fitted = fit(grid, stretch, opts.limits);
+        let accents = accents
             .iter()
             .filter(|a| a.frame > c0 && a.frame < c1)
             .count();
-        let chosen = knots.len();
-        let (warp, knots) = Warp::within_limits(&knots, clip.fps, opts.limits);
+        let (warp, knots) = (fitted.warp, fitted.knots);
         let warp = warp.within(0.0, (clip.frame_count - 1) as f64);
         let place = if r == 0 {
             // The dance starts at the floor origin.
@@ -330,7 +329,7 @@ fn build_runs(
             warp,
             place,
             start_s: beats[0],
-            released_pins: chosen - knots.len(),
+            released_pins: fitted.released,
             knots,
             accents,
         });
