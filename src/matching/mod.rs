@@ -376,6 +376,40 @@ pub fn search(
     )
 }
 
+/// The inputs agree in length: one row per segment, and one entry per node (or none,
+/// where the term is optional) for the window profiles, off-beat shares and style priors.
+fn check_lengths(
+    space: &MotionSpace,
+    music: &[Vec<f64>],
+    correlates: &[Vec<f64>],
+    (off_beat, prior): (&[f64], &[f64]),
+    profiles: &profile::Profiles<'_>,
+) -> Result<(), MatchError> {
+    let per_node = |n: usize, what: &str| {
+        if n != 0 && n != space.len() {
+            Err(MatchError::InvalidGraph(format!(
+                "{} nodes but {n} {what}",
+                space.len()
+            )))
+        } else {
+            Ok(())
+        }
+    };
+    if !profiles.music.is_empty() && profiles.music.len() != music.len() {
+        return Err(MatchError::InvalidGraph(format!(
+            "{} segments but {} bar profiles",
+            music.len(),
+            profiles.music.len()
+        )));
+    }
+    per_node(profiles.nodes.len(), "window profiles")?;
+    if music.is_empty() || correlates.len() != music.len() {
+        return Err(MatchError::NoSegments);
+    }
+    per_node(off_beat.len(), "off-beat shares")?;
+    per_node(prior.len(), "style priors")
+}
+
 /// [`search`] with the bar profiles of the segments and of the local nodes (each empty or
 /// one per segment / node) for the energy-inside-a-segment term.
 #[allow(clippy::too_many_arguments)]
@@ -391,38 +425,8 @@ pub fn search_with(
     opts: &MatchOptions,
 ) -> Result<MatchResult, MatchError> {
     opts.validate()?;
-    if !profiles.music.is_empty() && profiles.music.len() != music.len() {
-        return Err(MatchError::InvalidGraph(format!(
-            "{} segments but {} bar profiles",
-            music.len(),
-            profiles.music.len()
-        )));
-    }
-    if !profiles.nodes.is_empty() && profiles.nodes.len() != space.len() {
-        return Err(MatchError::InvalidGraph(format!(
-            "{} nodes but {} window profiles",
-            space.len(),
-            profiles.nodes.len()
-        )));
-    }
-    if music.is_empty() || correlates.len() != music.len() {
-        return Err(MatchError::NoSegments);
-    }
+    check_lengths(space, music, correlates, (off_beat, prior), &profiles)?;
     model.validate(correlates[0].len(), space.dims())?;
-    if !off_beat.is_empty() && off_beat.len() != space.len() {
-        return Err(MatchError::InvalidGraph(format!(
-            "{} nodes but {} off-beat shares",
-            space.len(),
-            off_beat.len()
-        )));
-    }
-    if !prior.is_empty() && prior.len() != space.len() {
-        return Err(MatchError::InvalidGraph(format!(
-            "{} nodes but {} style priors",
-            space.len(),
-            prior.len()
-        )));
-    }
     let segments = music.len();
     let music_ssm = ssm(music);
     // A whole path's rows: its last node as the song's last segment shows it.
