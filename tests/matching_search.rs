@@ -39,6 +39,22 @@ fn adjacency(rng: &mut ChaCha8Rng, n: usize, degree: usize) -> Vec<Vec<usize>> {
         .collect()
 }
 
+/// A model without correlation pairs: the search's SSM term alone.
+fn no_pairs() -> CorrelationModel {
+    CorrelationModel {
+        name: "none".into(),
+        provenance: String::new(),
+        pairs: vec![],
+    }
+}
+
+/// A random space of 60 nodes (37 features, out-degree 6) and a song of 8 segments.
+fn random_space_and_song(rng: &mut ChaCha8Rng) -> (MotionSpace, Vec<Vec<f64>>) {
+    let space = MotionSpace::from_parts(rows(rng, 60, 37), adjacency(rng, 60, 6), 1 << 20).unwrap();
+    let music = rows(rng, 8, 30);
+    (space, music)
+}
+
 fn graph(rng: &mut ChaCha8Rng, n: usize, degree: usize) -> MotionGraph {
     let feats = rows(rng, n, 37);
     let adj = adjacency(rng, n, degree);
@@ -277,11 +293,7 @@ fn choose_path_matched_and_random() {
     let music = rows(&mut rng, 10, 30);
     let (m, s) = stats();
     let names: Vec<String> = (0..30).map(|i| format!("m{i}")).collect();
-    let model = CorrelationModel {
-        name: "none".into(),
-        provenance: String::new(),
-        pairs: vec![],
-    };
+    let model = no_pairs();
     let opts = MatchOptions::default();
     let matched = choose_path(&music, (&m, &s), &g, &model, Strategy::Matched, 1, &opts).unwrap();
     let again = choose_path(&music, (&m, &s), &g, &model, Strategy::Matched, 2, &opts).unwrap();
@@ -325,11 +337,7 @@ fn correlation_step_picks_the_candidate_with_the_smallest_deviation() {
         max_candidates: 64,
         ..MatchOptions::default()
     };
-    let none = CorrelationModel {
-        name: "none".into(),
-        provenance: String::new(),
-        pairs: vec![],
-    };
+    let none = no_pairs();
     let plain = choose_path(&music, (&m, &s), &g, &none, Strategy::Matched, 0, &opts).unwrap();
     let reranked = choose_path(&music, (&m, &s), &g, &model, Strategy::Matched, 0, &opts).unwrap();
     assert!(reranked.candidates > 1);
@@ -343,15 +351,8 @@ fn correlation_step_picks_the_candidate_with_the_smallest_deviation() {
 #[test]
 fn beat_term_avoids_windows_whose_accents_miss_the_beat() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let space =
-        MotionSpace::from_parts(rows(&mut rng, 60, 37), adjacency(&mut rng, 60, 6), 1 << 20)
-            .unwrap();
-    let music = rows(&mut rng, 8, 30);
-    let none = CorrelationModel {
-        name: "none".into(),
-        provenance: String::new(),
-        pairs: vec![],
-    };
+    let (space, music) = random_space_and_song(&mut rng);
+    let none = no_pairs();
     let run = |off_beat: &[f64], beat_weight: f64| {
         let opts = MatchOptions {
             beat_weight,
@@ -427,11 +428,7 @@ fn beat_term_avoids_windows_whose_accents_miss_the_beat() {
 #[test]
 fn the_style_prior_keeps_the_larger_style_from_winning_on_numbers() {
     let (n, small) = (200, 20);
-    let none = CorrelationModel {
-        name: "none".into(),
-        provenance: String::new(),
-        pairs: vec![],
-    };
+    let none = no_pairs();
     let share_small = |style_weight: f64| {
         let (mut hits, mut total) = (0usize, 0usize);
         for seed in 0..12 {
@@ -519,11 +516,7 @@ fn single_segment_and_short_trailing_segment() {
     let mut rng = ChaCha8Rng::seed_from_u64(13);
     let g = graph(&mut rng, 30, 4);
     let (m, s) = stats();
-    let model = CorrelationModel {
-        name: "none".into(),
-        provenance: String::new(),
-        pairs: vec![],
-    };
+    let model = no_pairs();
     let one = choose_path(
         &rows(&mut rng, 1, 30),
         (&m, &s),
@@ -568,11 +561,7 @@ fn bad_input_is_an_error_not_a_panic() {
     let mut rng = ChaCha8Rng::seed_from_u64(17);
     let g = graph(&mut rng, 20, 3);
     let (m, s) = stats();
-    let model = CorrelationModel {
-        name: "none".into(),
-        provenance: String::new(),
-        pairs: vec![],
-    };
+    let model = no_pairs();
     let o = MatchOptions::default();
     let run = |music: &[Vec<f64>], g: &MotionGraph, o: &MatchOptions, mean: &[f64]| {
         choose_path(music, (mean, &s), g, &model, Strategy::Matched, 0, o).unwrap_err()
@@ -681,15 +670,8 @@ fn gap_table() {
 fn profile_term_prefers_windows_that_follow_the_bars() {
     use dancegraph::matching::profile::{Profile, Profiles};
     let mut rng = ChaCha8Rng::seed_from_u64(12);
-    let space =
-        MotionSpace::from_parts(rows(&mut rng, 60, 37), adjacency(&mut rng, 60, 6), 1 << 20)
-            .unwrap();
-    let music = rows(&mut rng, 8, 30);
-    let none = CorrelationModel {
-        name: "none".into(),
-        provenance: String::new(),
-        pairs: vec![],
-    };
+    let (space, music) = random_space_and_song(&mut rng);
+    let none = no_pairs();
     let run = |music_bars: &[Option<Profile>], nodes: &[Option<Profile>], profile_weight: f64| {
         let opts = MatchOptions {
             profile_weight,

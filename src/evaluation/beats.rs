@@ -272,14 +272,20 @@ mod tests {
         assert!(bas_aist(&shifted, &music) < 1e-5);
     }
 
+    /// `n` entries of a speed envelope at `fps` that dips to 0 twice a second, at entries
+    /// 0, fps/2, fps, ...
+    fn two_hertz_dips(n: usize, fps: f64) -> Vec<f64> {
+        (0..n)
+            .map(|i| 1.0 - (2.0 * std::f64::consts::PI * 2.0 * i as f64 / fps).cos())
+            .collect()
+    }
+
     #[test]
     fn bailando_finds_minima_of_a_periodic_envelope() {
         let fps = 60.0;
         // Speed minima every 0.5 s, at entries 0, 30, 60, ...: the frame steps ending
         // there, which Bailando's code stamps at the frame before.
-        let e: Vec<f64> = (0..600)
-            .map(|i| 1.0 - (2.0 * std::f64::consts::PI * 2.0 * i as f64 / fps).cos())
-            .collect();
+        let e = two_hertz_dips(600, fps);
         let step = 1.0 / fps;
         let off: Vec<f64> = (1..19).map(|k| 0.125 + 0.5 * k as f64 - step).collect();
         let expected = (-(0.125f64).powi(2) / (2.0 * SIGMA_S * SIGMA_S)).exp();
@@ -294,9 +300,7 @@ mod tests {
         let fps = 30.0;
         // The slowest frame step of every 0.5 s cycle ends at frames 15, 30, ... (entry t
         // of the envelope is the step t−1 → t).
-        let e: Vec<f64> = (0..450)
-            .map(|i| 1.0 - (2.0 * std::f64::consts::PI * 2.0 * i as f64 / fps).cos())
-            .collect();
+        let e = two_hertz_dips(450, fps);
         let end = motion_beats_aist(&e, fps);
         let start = motion_beats_aist_early(&e, fps);
         assert_eq!(end.len(), start.len());

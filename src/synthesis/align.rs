@@ -60,17 +60,18 @@ fn miss(d: f64) -> f64 {
     1.0 - (-d * d / (2.0 * SIGMA_S * SIGMA_S)).exp()
 }
 
+/// Index of the nearest of the sorted `times` to `t` (`None` when there are none).
+fn nearest_index(t: f64, times: &[f64]) -> Option<usize> {
+    let i = times.partition_point(|&b| b < t);
+    [i.checked_sub(1), (i < times.len()).then_some(i)]
+        .into_iter()
+        .flatten()
+        .min_by(|&x, &y| (times[x] - t).abs().total_cmp(&(times[y] - t).abs()))
+}
+
 /// Distance from `t` to the nearest of the sorted `times`.
 fn nearest(t: f64, times: &[f64]) -> f64 {
-    let i = times.partition_point(|&b| b < t);
-    let mut d = f64::INFINITY;
-    if i < times.len() {
-        d = d.min(times[i] - t);
-    }
-    if i > 0 {
-        d = d.min(t - times[i - 1]);
-    }
-    d
+    nearest_index(t, times).map_or(f64::INFINITY, |i| (times[i] - t).abs())
 }
 
 /// Knots pinning the stretch's accents to the beats of `grid`. Falls back to the two end
@@ -229,29 +230,13 @@ pub fn fit(grid: BeatGrid<'_>, stretch: Stretch<'_>, limits: SpeedLimits) -> Fit
 /// `k` at to the nearest beat `i`: the programme's gain, scored on the fitted warp.
 pub fn landed(warp: &Warp, grid: BeatGrid<'_>, stretch: Stretch<'_>) -> f64 {
     let b = grid.times;
-    let (t0, t1) = (warp.start().0, warp.end().0);
     stretch
         .accents
         .iter()
         .filter(|a| a.frame > stretch.c0 && a.frame < stretch.c1)
         .map(|a| {
-            // The warp is monotone: bisect for the time that shows the accent's frame.
-            let (mut lo, mut hi) = (t0, t1);
-            for _ in 0..48 {
-                let mid = 0.5 * (lo + hi);
-                if warp.frame_at(mid) < a.frame {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            let t = 0.5 * (lo + hi);
-            let i = b.partition_point(|&x| x < t);
-            let near = [i.checked_sub(1), (i < b.len()).then_some(i)]
-                .into_iter()
-                .flatten()
-                .min_by(|&x, &y| (b[x] - t).abs().total_cmp(&(b[y] - t).abs()));
-            near.map_or(0.0, |i| {
+            let t = warp.time_at(a.frame);
+            nearest_index(t, b).map_or(0.0, |i| {
                 let s = grid.strengths.get(i).copied().unwrap_or(1.0);
                 a.weight * (0.5 + 0.5 * s) * (1.0 - miss(b[i] - t))
             })

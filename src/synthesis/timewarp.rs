@@ -374,6 +374,30 @@ impl Warp {
             + (s3 - s2) * h * self.m[i + 1]
     }
 
+    /// Music time at which the warp shows clip frame `frame`, for a frame between the
+    /// warp's ends (clamped to them): the warp is monotone, so the knot interval holding
+    /// the frame is bisected.
+    pub fn time_at(&self, frame: f64) -> f64 {
+        let n = self.t.len();
+        if n < 2 || frame <= self.f[0] {
+            return self.t[0];
+        }
+        if frame >= self.f[n - 1] {
+            return self.t[n - 1];
+        }
+        let i = self.f.partition_point(|&x| x <= frame) - 1;
+        let (mut lo, mut hi) = (self.t[i], self.t[i + 1]);
+        for _ in 0..48 {
+            let mid = 0.5 * (lo + hi);
+            if self.frame_at(mid) < frame {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
     /// Playback speed (frames per music second) at music time `t`.
     pub fn rate_at(&self, t: f64) -> f64 {
         let n = self.t.len();
@@ -399,6 +423,26 @@ mod tests {
             .iter()
             .map(|&(t, frame, accent)| Knot { t, frame, accent })
             .collect()
+    }
+
+    #[test]
+    fn time_at_inverts_frame_at_between_the_ends() {
+        let k = knots(&[
+            (0.0, 0.0, false),
+            (0.5, 40.0, true),
+            (1.0, 65.0, true),
+            (1.5, 95.0, true),
+            (2.0, 120.0, false),
+        ]);
+        let w = Warp::new(&k, 60.0, SpeedLimits::default());
+        for i in 0..=200 {
+            let t = 2.0 * i as f64 / 200.0;
+            let back = w.time_at(w.frame_at(t));
+            assert!((back - t).abs() < 1e-9, "{t}: {back}");
+        }
+        // Frames beyond the ends clamp to them.
+        assert_eq!(w.time_at(-5.0), 0.0);
+        assert_eq!(w.time_at(500.0), 2.0);
     }
 
     #[test]
