@@ -232,12 +232,12 @@ pub fn plan(
         .map(|s| s.bar_loudness_db.clone())
         .collect();
     let stats = crate::music::corpus_stats();
-    let on_beat = crate::graph::on_beat::on_beat_shares(&library.graph, |c| {
-        library
-            .clips
-            .get(c)
-            .map_or(&[][..], |clip| &clip.accents[..])
-    });
+    // The beat term: how much of each offered window's accents the warp lands on a beat
+    // at this song's speed (docs/matching.md, "Beat term").
+    let source = library.source();
+    let landed = |g: usize| {
+        crate::synthesis::landing::landed_share(&source, g, segment_s, Default::default())
+    };
     let matched = crate::matching::match_song(
         &library.graph,
         &crate::matching::SongMusic {
@@ -253,7 +253,7 @@ pub fn plan(
             style: opts.style.as_deref(),
             segment_s,
             last_beats: last_segment_beats(music, segment_s),
-            on_beat: &on_beat,
+            landed: Some(&landed),
         },
         &crate::matching::MatchOptions {
             correlation_weight: CORRELATION_WEIGHT,

@@ -12,7 +12,7 @@ use dancegraph::motion::accents::summed_speed;
 use dancegraph::motion::{self, fk, Clip};
 use dancegraph::store::{self, Library};
 use dancegraph::synthesis::align::{fit, BeatGrid, Stretch};
-use dancegraph::synthesis::SpeedLimits;
+use dancegraph::synthesis::{landing, SpeedLimits};
 
 /// The bundled library, ingested once per test binary.
 fn library() -> &'static Library {
@@ -107,17 +107,7 @@ fn every_clip_in_the_graph_has_its_accents_on_the_beats_it_is_warped_with() {
             .map(|&t| fitted.warp.frame_at(t) / clip.fps)
             .collect();
         // The clip's own speed minima, found afresh from its frames.
-        let frames = Clip {
-            skeleton: lib.skeleton.clone(),
-            frame_time: 1.0 / clip.fps,
-            values: clip.values.clone(),
-        };
-        let pts = fk::clip_positions_m(&frames, lib.unit_m);
-        let e = summed_speed(&pts, lib.skeleton.joints.len(), clip.fps);
-        let minima: Vec<f64> = evaluation::motion_beats_aist(&e, clip.fps)
-            .into_iter()
-            .filter(|t| *t > c0 / clip.fps && *t < c1 / clip.fps)
-            .collect();
+        let (e, minima) = speed_minima(lib, &clip.values, clip.fps, c0 / clip.fps, c1 / clip.fps);
         let bas = evaluation::bas_aist(&minima, &warped);
         // Chance: the same beats at 24 phases of the beat cycle (`BeatScores`), on the
         // clip's stretch of frames.
@@ -316,43 +306,132 @@ fn a_fast_song_is_danced_at_half_time_on_the_beat() {
 
 /// A slow song (71 BPM, where every window plays near the slowest speed the warp allows
 /// and so cannot be bent onto late beats) is danced on the beat by `matched`: it prefers
-/// windows whose accents sit on their beats (`graph::on_beat`) to the typical one offered.
+/// windows whose accents the warp lands on this song's beats (`synthesis::landing`) to the
+/// typical one offered.
 #[test]
-fn a_slow_song_is_danced_on_the_beat_with_windows_whose_accents_are_on_their_beats() {
+fn a_slow_song_is_danced_on_the_beat_with_windows_whose_accents_the_warp_lands() {
     let (bytes, m, y) = music("music/domina_30s.ogg");
     assert!(m.tempo_bpm < 80.0, "{}", m.tempo_bpm);
     let lib = library();
     let (clip, report) = dance(&bytes, &GenerateOptions::default());
     let e = evaluate(&m, &y, &clip);
     assert!(e.beats.bas_aist_excess > 0.25, "{:?}", e.beats);
-    let shares = dancegraph::graph::on_beat::on_beat_shares(&lib.graph, |c| &lib.clips[c].accents);
+    let segs = generate::dance_segments(&m);
+    let segment_s = generate::segment_length_s(&segs);
+    let src = lib.source();
+    let landed = |g: usize| landing::landed_share(&src, g, segment_s, SpeedLimits::default());
     let chosen: Vec<f64> = report["segments"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|s| shares[s["node"].as_u64().unwrap() as usize])
+        .map(|s| landed(s["node"].as_u64().unwrap() as usize))
         .collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     // The windows this song is offered: same style and speed band as the dance used.
-    let segs = generate::dance_segments(&m);
     let offered = dancegraph::matching::song_graph(
         &lib.graph,
         &dancegraph::matching::SongFilter {
             style: None,
-            segment_s: generate::segment_length_s(&segs),
-            last_beats: generate::last_segment_beats(&m, generate::segment_length_s(&segs)),
-            on_beat: &shares,
+            segment_s,
+            last_beats: generate::last_segment_beats(&m, segment_s),
+            landed: Some(&landed),
         },
         1 << 26,
     )
     .unwrap();
-    let typical: Vec<f64> = offered.nodes.iter().map(|&g| shares[g]).collect();
+    let typical: Vec<f64> = offered.nodes.iter().map(|&g| landed(g)).collect();
     assert!(
         mean(&chosen) > mean(&typical),
         "chosen {chosen:?} against a mean of {:.3} over {} offered",
         mean(&typical),
         typical.len()
     );
+}
+
+/// The beat term's share says what the written dance shows. Every 8th window of the
+/// bundled graph is danced alone on a steady 16-beat segment at its own tempo (blends and
+/// foot locking included, written at 30 fps); the AIST++ BAS of the written dance's speed
+/// minima against those beats is higher for the third of the windows with the highest
+/// landed share than for the third with the lowest, and the two follow each other more
+/// closely than the count of accents near the window's own beat grid that the term used
+/// before did (r = 0.64 on the same windows; docs/matching.md).
+#[test]
+fn the_landed_share_predicts_the_beat_alignment_of_the_written_dance() {
+    let lib = library();
+    let src = lib.source();
+    let mut pairs: Vec<(f64, f64)> = Vec::new();
+    for g in (0..lib.graph.nodes.len()).step_by(8) {
+        let d = lib.graph.nodes[g].duration_s;
+        let beats: Vec<f64> = (0..=16).map(|i| 1.0 + d * i as f64 / 16.0).collect();
+        let share = landing::landed_share(&src, g, d, SpeedLimits::default());
+        let segment = dancegraph::synthesis::DanceSegment {
+            node: g,
+            beats_s: beats.clone(),
+            strengths: vec![1.0; 17],
+        };
+        let dance = dancegraph::synthesis::synthesize(
+            &src,
+            &[segment],
+            beats[16] + 1.0,
+            30.0,
+            &Default::default(),
+        )
+        .unwrap();
+        // The minima the segment shows (the dance holds still before and after it).
+        let (_, minima) = speed_minima(lib, &dance.values, dance.fps, beats[0], beats[16]);
+        if minima.is_empty() {
+            continue;
+        }
+        pairs.push((share, evaluation::bas_aist(&minima, &beats)));
+    }
+    assert!(pairs.len() >= 150, "{} windows measured", pairs.len());
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let third = pairs.len() / 3;
+    let mean = |v: &[(f64, f64)]| v.iter().map(|p| p.1).sum::<f64>() / v.len() as f64;
+    let (low, high) = (mean(&pairs[..third]), mean(&pairs[pairs.len() - third..]));
+    let r = pearson(&pairs);
+    assert!(
+        high > low + 0.25 && r > 0.8,
+        "written BAS {low:.3} for the lowest shares, {high:.3} for the highest; r = {r:.3}"
+    );
+}
+
+/// The summed joint speed of `values` (frames on the library skeleton at `fps`) and its
+/// AIST++ speed minima strictly between `from_s` and `to_s`.
+fn speed_minima(
+    lib: &Library,
+    values: &[f64],
+    fps: f64,
+    from_s: f64,
+    to_s: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let frames = Clip {
+        skeleton: lib.skeleton.clone(),
+        frame_time: 1.0 / fps,
+        values: values.to_vec(),
+    };
+    let pts = fk::clip_positions_m(&frames, lib.unit_m);
+    let e = summed_speed(&pts, lib.skeleton.joints.len(), fps);
+    let minima = evaluation::motion_beats_aist(&e, fps)
+        .into_iter()
+        .filter(|&t| t > from_s && t < to_s)
+        .collect();
+    (e, minima)
+}
+
+fn pearson(pairs: &[(f64, f64)]) -> f64 {
+    let n = pairs.len() as f64;
+    let (mx, my) = (
+        pairs.iter().map(|p| p.0).sum::<f64>() / n,
+        pairs.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for &(x, y) in pairs {
+        sxy += (x - mx) * (y - my);
+        sxx += (x - mx).powi(2);
+        syy += (y - my).powi(2);
+    }
+    sxy / (sxx * syy).sqrt().max(1e-12)
 }
 
 /// Foot locking (at the seams) and blending do not move the accents off the beat: on

@@ -14,7 +14,6 @@
 pub mod align;
 pub mod assemble;
 pub mod build;
-pub mod on_beat;
 pub mod windows;
 
 pub use align::{align_point_clouds, FloorAlignment};

@@ -57,7 +57,8 @@ pub struct MatchOptions {
     /// term `C_S / S`; 0 searches on Eq. 8 alone, as the paper's step 1 does.
     pub correlation_weight: f64,
     /// Weight of the off-beat term inside the search and in step 2: the mean share of the
-    /// path's accents that no beat can take (`graph::on_beat`); 0 leaves it out.
+    /// path's accents that the time warp does not land on a beat (`SongFilter::landed`);
+    /// 0 leaves it out.
     pub beat_weight: f64,
     /// Weight of the style prior inside the search and in step 2: per segment, the
     /// window's cost in nats for the share of the offered windows its style holds

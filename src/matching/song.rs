@@ -24,8 +24,14 @@ pub const MIN_FEW_WINDOWS: usize = 4;
 /// The time warp's playback limits (`synthesis::SpeedLimits`): bands inside them first.
 pub const PLAYBACK: (f64, f64) = (0.67, 1.5);
 
+/// Per graph node, the share of its accents the time warp lands on a beat when the window
+/// plays one of this song's segments (1 = all of them). Synthesis measures it
+/// (`synthesis::landing::landed_share`); the caller passes it in, so matching does not
+/// depend on synthesis, and only the windows the song graph offers are measured.
+pub type LandedShare<'a> = &'a (dyn Fn(usize) -> f64 + Sync + 'a);
+
 /// Which windows a song may use.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone)]
 pub struct SongFilter<'a> {
     /// Only windows whose clips all have this style (`None`: any).
     pub style: Option<&'a str>,
@@ -35,9 +41,19 @@ pub struct SongFilter<'a> {
     /// in beats (16: all of them). The dance stops with the song, so a shorter last
     /// segment shows only the first units of its window (docs/matching.md).
     pub last_beats: f64,
-    /// Share of each graph node's accents that can land on a beat
-    /// (`graph::on_beat::on_beat_shares`); empty: not known, no beat term in the search.
-    pub on_beat: &'a [f64],
+    /// What the beat term weighs ([`LandedShare`]); `None`: no beat term in the search.
+    pub landed: Option<LandedShare<'a>>,
+}
+
+impl std::fmt::Debug for SongFilter<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SongFilter")
+            .field("style", &self.style)
+            .field("segment_s", &self.segment_s)
+            .field("last_beats", &self.last_beats)
+            .field("landed", &self.landed.is_some())
+            .finish()
+    }
 }
 
 /// The windows one song may use, ready for the search.
@@ -195,19 +211,20 @@ pub fn song_graph(
         .collect();
     let (band, nodes, adjacency) =
         pick_band(graph, &styled, &unit_speeds).ok_or(MatchError::NoPath { segments: 1 })?;
-    let off_beat: Vec<f64> = if filter.on_beat.is_empty() {
-        Vec::new()
-    } else if filter.on_beat.len() != graph.nodes.len() {
-        return Err(MatchError::InvalidGraph(format!(
-            "{} nodes but {} on-beat shares",
-            graph.nodes.len(),
-            filter.on_beat.len()
-        )));
-    } else {
-        nodes
+    // The share of each offered window's accents that will miss the beat.
+    let off_beat: Vec<f64> = match filter.landed {
+        None => Vec::new(),
+        Some(landed) => nodes
             .iter()
-            .map(|&g| (1.0 - filter.on_beat[g]).clamp(0.0, 1.0))
-            .collect()
+            .map(|&g| {
+                let share = landed(g);
+                if share.is_finite() {
+                    (1.0 - share).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                }
+            })
+            .collect(),
     };
     let speeds: Vec<f64> = nodes.iter().map(|&g| speed(g)).collect();
     let rendered: Vec<Vec<f64>> = nodes
@@ -363,6 +380,16 @@ pub fn match_song(
             found: music.energy.len(),
         });
     }
+    // The random walk has no beat term: its windows' landed shares are not measured.
+    let walk = SongFilter {
+        landed: None,
+        ..filter.clone()
+    };
+    let filter = if strategy == super::Strategy::Random {
+        &walk
+    } else {
+        filter
+    };
     let song = song_graph(graph, filter, opts.cache_bytes)?;
     let z = super::normalize::normalise_music(music.features, music.stats.0, music.stats.1)?;
     let energy = FeatureStats::from_rows(music.energy)?.normalise_rows(music.energy)?;

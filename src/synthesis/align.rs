@@ -70,7 +70,7 @@ fn nearest_index(t: f64, times: &[f64]) -> Option<usize> {
 }
 
 /// Distance from `t` to the nearest of the sorted `times`.
-fn nearest(t: f64, times: &[f64]) -> f64 {
+pub(super) fn nearest(t: f64, times: &[f64]) -> f64 {
     nearest_index(t, times).map_or(f64::INFINITY, |i| (times[i] - t).abs())
 }
 

@@ -169,18 +169,18 @@ impl Source<'_> {
 }
 
 /// A unit on the time line.
-struct Slot {
-    unit: usize,
+pub(super) struct Slot {
+    pub(super) unit: usize,
     seg: usize,
     beats: Vec<f64>,
     strengths: Vec<f64>,
 }
 
 /// A stretch of one clip played without a cut.
-struct Run {
-    clip: usize,
-    slots: std::ops::Range<usize>,
-    warp: Warp,
+pub(super) struct Run {
+    pub(super) clip: usize,
+    pub(super) slots: std::ops::Range<usize>,
+    pub(super) warp: Warp,
     place: FloorAlignment,
     start_s: f64,
     knots: Vec<Knot>,
@@ -208,7 +208,10 @@ impl Blend {
     }
 }
 
-fn slots_of(src: &Source<'_>, segments: &[DanceSegment]) -> Result<Vec<Slot>, SynthesisError> {
+pub(super) fn slots_of(
+    src: &Source<'_>,
+    segments: &[DanceSegment],
+) -> Result<Vec<Slot>, SynthesisError> {
     let mut slots = Vec::new();
     for (s, seg) in segments.iter().enumerate() {
         if seg.beats_s.len() != 17 {
@@ -263,7 +266,7 @@ fn join(
     })
 }
 
-fn build_runs(
+pub(super) fn build_runs(
     src: &Source<'_>,
     segments: &[DanceSegment],
     slots: &[Slot],

@@ -4,6 +4,7 @@
 
 pub mod align;
 pub mod compose;
+pub mod landing;
 pub mod pose;
 pub mod rest;
 pub mod timewarp;
