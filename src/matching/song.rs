@@ -13,6 +13,7 @@ use super::space::MotionSpace;
 use super::MatchError;
 use crate::graph::{largest_scc, MotionGraph};
 use crate::motion::features::{rendered_at, FEATURE_COUNT};
+use rayon::prelude::*;
 
 /// Speed bands tried in turn (clip seconds per music second).
 pub const SPEED_BANDS: [(f64, f64); 4] = [(0.8, 1.25), (0.72, 1.4), (0.67, 1.5), (0.4, 2.5)];
@@ -211,11 +212,12 @@ pub fn song_graph(
         .collect();
     let (band, nodes, adjacency) =
         pick_band(graph, &styled, &unit_speeds).ok_or(MatchError::NoPath { segments: 1 })?;
-    // The share of each offered window's accents that will miss the beat.
+    // The share of each offered window's accents that will miss the beat: a warp per
+    // window, so in parallel (the windows are independent).
     let off_beat: Vec<f64> = match filter.landed {
         None => Vec::new(),
         Some(landed) => nodes
-            .iter()
+            .par_iter()
             .map(|&g| {
                 let share = landed(g);
                 if share.is_finite() {
