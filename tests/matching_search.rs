@@ -4,8 +4,8 @@ use dancegraph::generate::{self, Strategy};
 use dancegraph::graph::{Edge, MotionGraph, Node};
 use dancegraph::matching::exhaustive::exhaustive_search;
 use dancegraph::matching::{
-    beam_search, choose_path, default_model, search, search_with, ssm, style_prior, BeamOptions,
-    CorrelationModel, MatchError, MatchOptions, MotionSpace,
+    beam_search, choose_path, default_model, earned_prior, search, search_with, ssm, style_prior,
+    BeamOptions, CorrelationModel, MatchError, MatchOptions, MotionSpace,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -422,50 +422,72 @@ fn beat_term_avoids_windows_whose_accents_miss_the_beat() {
     assert!(matches!(short, Err(MatchError::InvalidGraph(_))));
 }
 
+/// The share of segments a small style (20 of 200 featureless windows) takes over 12
+/// seeded graphs, at style weight `style_weight`. With `small_landed`, each window has a
+/// landed share for the beat term: the small style's that one, the large style's drawn
+/// from 0.8-0.95; with `earned`, the prior is the one the beat lets act.
+fn small_style_share(style_weight: f64, small_landed: Option<f64>, earned: bool) -> f64 {
+    let (n, small) = (200, 20);
+    let none = no_pairs();
+    let (mut hits, mut total) = (0usize, 0usize);
+    for seed in 0..12 {
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+        let mut g = graph(&mut rng, n, 8);
+        for (i, node) in g.nodes.iter_mut().enumerate() {
+            node.style = Some(if i < small { "small" } else { "large" }.into());
+        }
+        let nodes: Vec<usize> = (0..n).collect();
+        let off_beat: Vec<f64> = match small_landed {
+            None => Vec::new(),
+            Some(h) => (0..n)
+                .map(|i| {
+                    if i < small {
+                        1.0 - h
+                    } else {
+                        1.0 - rng.gen_range(0.8..0.95)
+                    }
+                })
+                .collect(),
+        };
+        let plain = style_prior(&g, &nodes);
+        assert!((plain[n - 1] - 9f64.ln()).abs() < 1e-12 && plain[0] == 0.0);
+        let prior = if earned {
+            earned_prior(&plain, &off_beat)
+        } else {
+            plain
+        };
+        let space = MotionSpace::new(&g, 1 << 20).unwrap();
+        let music = rows(&mut rng, 8, 30);
+        let opts = MatchOptions {
+            style_weight,
+            ..MatchOptions::default()
+        };
+        let path = search(
+            &space,
+            &music,
+            &music,
+            &off_beat,
+            &prior,
+            &none,
+            Strategy::Matched,
+            0,
+            &opts,
+        )
+        .unwrap()
+        .path;
+        hits += path.iter().filter(|&&i| i < small).count();
+        total += path.len();
+    }
+    hits as f64 / total as f64
+}
+
 /// Where two styles offer windows of equal worth, the style with nine times the windows
 /// wins most segments on numbers alone (the best of many lies closer to any target); the
 /// style prior lets the smaller style in. Absent with one style.
 #[test]
 fn the_style_prior_keeps_the_larger_style_from_winning_on_numbers() {
-    let (n, small) = (200, 20);
-    let none = no_pairs();
-    let share_small = |style_weight: f64| {
-        let (mut hits, mut total) = (0usize, 0usize);
-        for seed in 0..12 {
-            let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
-            let mut g = graph(&mut rng, n, 8);
-            for (i, node) in g.nodes.iter_mut().enumerate() {
-                node.style = Some(if i < small { "small" } else { "large" }.into());
-            }
-            let nodes: Vec<usize> = (0..n).collect();
-            let prior = style_prior(&g, &nodes);
-            assert!((prior[n - 1] - 9f64.ln()).abs() < 1e-12 && prior[0] == 0.0);
-            let space = MotionSpace::new(&g, 1 << 20).unwrap();
-            let music = rows(&mut rng, 8, 30);
-            let opts = MatchOptions {
-                style_weight,
-                ..MatchOptions::default()
-            };
-            let path = search(
-                &space,
-                &music,
-                &music,
-                &[],
-                &prior,
-                &none,
-                Strategy::Matched,
-                0,
-                &opts,
-            )
-            .unwrap()
-            .path;
-            hits += path.iter().filter(|&&i| i < small).count();
-            total += path.len();
-        }
-        hits as f64 / total as f64
-    };
-    let without = share_small(0.0);
-    let with = share_small(generate::STYLE_WEIGHT);
+    let without = small_style_share(0.0, None, false);
+    let with = small_style_share(generate::STYLE_WEIGHT, None, false);
     // Without: about the small style's share of the windows (0.1), far from half.
     assert!(without < 0.25, "without the prior: {without}");
     // With: the small style is no longer a rare pick. How far the prior moves the choice
@@ -480,6 +502,7 @@ fn the_style_prior_keeps_the_larger_style_from_winning_on_numbers() {
     let g = graph(&mut rng, 10, 3);
     assert!(style_prior(&g, &(0..10).collect::<Vec<_>>()).is_empty());
     // Priors for the wrong number of windows are refused.
+    let none = no_pairs();
     let space = MotionSpace::new(&g, 0).unwrap();
     let music = rows(&mut rng, 4, 30);
     let opts = MatchOptions {
@@ -498,6 +521,32 @@ fn the_style_prior_keeps_the_larger_style_from_winning_on_numbers() {
         &opts,
     );
     assert!(matches!(short, Err(MatchError::InvalidGraph(_))));
+}
+
+/// The same two styles, the small one's windows now landing half their accents where the
+/// large one's land 80-95 %: the plain prior still buys the small style, off the beat; the
+/// earned prior does not, and where the small style lands as well as the large one it
+/// keeps the whole prior's effect.
+#[test]
+fn the_earned_style_prior_does_not_buy_windows_off_the_beat() {
+    let share = |h, earned| small_style_share(generate::STYLE_WEIGHT, Some(h), earned);
+    let (plain_off, earned_off) = (share(0.5, false), share(0.5, true));
+    let (plain_on, earned_on) = (share(0.9, false), share(0.9, true));
+    // Off the beat: the plain prior outweighs the beat term; the earned one leaves the
+    // small style about as rare as its share of the windows (0.1) or rarer.
+    assert!(
+        plain_off > 0.25,
+        "plain prior, small style off the beat: {plain_off}"
+    );
+    assert!(
+        earned_off < 0.12,
+        "earned prior, small style off the beat: {earned_off}"
+    );
+    // On the beat (0.9, above the large group's median of about 0.875): the same search.
+    assert!(
+        (earned_on - plain_on).abs() < 1e-12 && earned_on > 0.25,
+        "small style on the beat: {earned_on} against {plain_on}"
+    );
 }
 
 fn model_cost(

@@ -23,7 +23,9 @@ pub use beam::{beam_search, beam_search_with, BeamOptions, Candidate, StepCost};
 pub use correlation::{learn, CorrelationModel, ExamplePair, FeaturePair, PairKind};
 pub use default_model::default_model;
 pub use normalize::FeatureStats;
-pub use song::{match_song, song_graph, style_prior, SongFilter, SongGraph, SongMatch, SongMusic};
+pub use song::{
+    earned_prior, match_song, song_graph, style_prior, SongFilter, SongGraph, SongMatch, SongMusic,
+};
 pub use space::{MotionSpace, DEFAULT_CACHE_BYTES};
 pub use ssm::{ssm, ssm_correlation, ssm_difference};
 

@@ -71,7 +71,8 @@ pub struct SongGraph {
     pub band: (f64, f64),
     /// Share of each local node's accents that will miss the beat (empty: not known).
     pub off_beat: Vec<f64>,
-    /// Style prior of each local node in nats ([`style_prior`]; empty: one style).
+    /// Style prior of each local node in nats ([`style_prior`], as [`earned_prior`] lets
+    /// it act on the beat; empty: one style).
     pub prior: Vec<f64>,
     /// Bar profile of each local node (`profile::window_profile`), scaled by their spread
     /// over the song graph.
@@ -242,7 +243,7 @@ pub fn song_graph(
         // On the same scale as the rest, so the last row compares with the others.
         space = space.with_last(last.iter().map(|r| stats.normalise(r)).collect())?;
     }
-    let prior = style_prior(graph, &nodes);
+    let prior = earned_prior(&style_prior(graph, &nodes), &off_beat);
     let mut profile: Vec<_> = nodes
         .iter()
         .map(|&g| super::profile::window_profile(graph, g))
@@ -281,6 +282,48 @@ pub fn style_prior(graph: &MotionGraph, nodes: &[usize]) -> Vec<f64> {
     nodes
         .iter()
         .map(|&g| (counts[&graph.nodes[g].style.as_deref()] as f64 / min).ln())
+        .collect()
+}
+
+/// The style prior as the beat lets it act: a window of a smaller style earns its
+/// discount against the largest group (`prior` at its highest) in proportion to how far
+/// its landed share `h = 1 − off_beat` reaches into the largest group's own shares:
+/// `p' = p_max − f·(p_max − p)`, `f = clamp((h − h_lo) / (h_mid − h_lo), 0, 1)`, with
+/// `h_lo` and `h_mid` the lowest and the median share of the largest group's windows.
+///
+/// Why: the prior undoes the largest group's advantage of numbers, the best of many
+/// windows lying closer to any target. A smaller style's window as much on the beat as
+/// the largest group's typical window is a fair exchange; one less on the beat than any
+/// of them would buy style with beat, which the beat term alone (one nat per half of the
+/// accents) cannot refuse against a discount of up to `ln(n_max / n_min)` nats per
+/// segment. Unchanged where the shares or the prior are not known.
+pub fn earned_prior(prior: &[f64], off_beat: &[f64]) -> Vec<f64> {
+    if prior.is_empty() || prior.len() != off_beat.len() {
+        return prior.to_vec();
+    }
+    let top = prior.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut largest: Vec<f64> = prior
+        .iter()
+        .zip(off_beat)
+        .filter(|(&p, _)| p >= top - 1e-12)
+        .map(|(_, &o)| 1.0 - o)
+        .collect();
+    largest.sort_by(f64::total_cmp);
+    let (lo, mid) = (largest[0], largest[(largest.len() - 1).div_ceil(2)]);
+    prior
+        .iter()
+        .zip(off_beat)
+        .map(|(&p, &o)| {
+            let h = 1.0 - o;
+            let earned = if mid - lo > 1e-9 {
+                ((h - lo) / (mid - lo)).clamp(0.0, 1.0)
+            } else if h >= mid {
+                1.0
+            } else {
+                0.0
+            };
+            top - earned * (top - p)
+        })
         .collect()
 }
 
@@ -432,7 +475,7 @@ pub fn match_song(
 
 #[cfg(test)]
 mod tests {
-    use super::{pick_band, units_shown, MIN_FEW_WINDOWS, MIN_WINDOWS};
+    use super::{earned_prior, pick_band, units_shown, MIN_FEW_WINDOWS, MIN_WINDOWS};
     use crate::graph::{Edge, MotionGraph, Node};
 
     /// Windows of `beats` motion beats, each group of `(count, beats, speed)` joined in a
@@ -516,5 +559,26 @@ mod tests {
         assert_eq!(units_shown(4, 0.5), 1);
         assert_eq!(units_shown(2, 20.0), 2);
         assert_eq!(units_shown(8, 4.0), 2);
+    }
+
+    /// The largest group (prior 3) lands shares 0.6 to 1.0, median 0.8. A smaller style's
+    /// window (prior 1) keeps its discount from the median up, loses it below the
+    /// lowest, and keeps the part its share reaches in between; the largest group's own
+    /// windows and a prior without shares are unchanged.
+    #[test]
+    fn the_style_prior_is_earned_on_the_beat() {
+        let prior = [3.0, 3.0, 3.0, 3.0, 3.0, 1.0, 1.0, 1.0, 1.0, 0.0];
+        let landed = [0.6, 0.7, 0.8, 0.9, 1.0, 0.95, 0.8, 0.7, 0.5, 0.6];
+        let off: Vec<f64> = landed.iter().map(|h| 1.0 - h).collect();
+        let earned = earned_prior(&prior, &off);
+        let want = [3.0, 3.0, 3.0, 3.0, 3.0, 1.0, 1.0, 2.0, 3.0, 3.0];
+        for (k, (e, w)) in earned.iter().zip(want).enumerate() {
+            assert!((e - w).abs() < 1e-9, "window {k}: {e} against {w}");
+        }
+        assert_eq!(earned_prior(&prior, &[]), prior.to_vec());
+        assert!(earned_prior(&[], &off).is_empty());
+        // Every share of the largest group the same: all or nothing at that share.
+        let flat = earned_prior(&[2.0, 2.0, 0.0, 0.0], &[0.2, 0.2, 0.2, 0.3]);
+        assert_eq!(flat, vec![2.0, 2.0, 0.0, 2.0]);
     }
 }
