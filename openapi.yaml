@@ -799,7 +799,7 @@ components:
         warnings:
           type: array
           items: { type: string }
-          description: What to know about a run that succeeded (e.g. the audio was cut short).
+          description: What to know about a run that succeeded (e.g. the audio was cut short, or the music keeps no steady beat).
         error: { $ref: "#/components/schemas/Problem" }
     JobList:
       type: object

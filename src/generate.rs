@@ -554,13 +554,20 @@ pub fn generate_with(
     let report = report(library, &music, opts, &matched, &dance, retargeted, laps.ms);
     let report = serde_json::to_string_pretty(&report).expect("report serialises");
     progress("done", 1.0);
-    let warnings = if truncated {
-        vec![
+    let mut warnings = Vec::new();
+    if truncated {
+        warnings.push(
             "the audio ends before its declared length (the file looks cut): the dance covers the decodable part".into(),
-        ]
-    } else {
-        Vec::new()
-    };
+        );
+    }
+    if music.weak_pulse() {
+        warnings.push(format!(
+            "the music has no steady beat (pulse strength {:.2}, below {}): the dance keeps the tempo of {:.0} BPM that fits its onsets best, which the music does not mark",
+            music.pulse_strength.unwrap_or(0.0),
+            crate::music::WEAK_PULSE_STRENGTH,
+            music.tempo_bpm
+        ));
+    }
     Ok(Generated {
         outputs,
         report,

@@ -4,6 +4,7 @@
 //! scheme, streamed results.
 
 mod common;
+mod music_common;
 
 use std::time::{Duration, Instant};
 
@@ -655,6 +656,32 @@ fn a_cut_short_ogg_is_noticed() {
     assert!(!decode::decode(&full, &Limits::default()).unwrap().truncated);
 }
 
+/// The job succeeded and one of its warnings says `needle`.
+fn assert_succeeded_with_warning(job: &Value, needle: &str) {
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let warnings = job["warnings"].as_array().expect("warnings listed");
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.as_str().is_some_and(|w| w.contains(needle))),
+        "{job}"
+    );
+}
+
+/// Music that keeps no tempo is danced, and the job says the beat is the dance's guess.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_on_music_without_a_steady_beat_succeeds_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let srv = spawn_real(config(&seeded_database(dir.path()), 1, 4)).await;
+    let sr = 22_050;
+    let onsets = music_common::scattered_onsets(3, 0.5, 40.0, 0.1, 2.0);
+    let wav = music_common::wav_i16(&music_common::notes(&onsets, 40.0, sr), sr);
+    let id = srv.submit(wav, &[]).await;
+    let job = srv.wait_finished(&id, GEN).await;
+    assert_succeeded_with_warning(&job, "no steady beat");
+    srv.stop().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_on_a_cut_short_ogg_says_so() {
     let dir = tempfile::tempdir().unwrap();
@@ -662,14 +689,7 @@ async fn a_job_on_a_cut_short_ogg_says_so() {
     let full = music_fixture();
     let id = srv.submit(full[..full.len() * 3 / 10].to_vec(), &[]).await;
     let job = srv.wait_finished(&id, GEN).await;
-    assert_eq!(job["state"], "succeeded", "{job}");
-    let warnings = job["warnings"].as_array().unwrap();
-    assert!(
-        warnings
-            .iter()
-            .any(|w| w.as_str().unwrap().contains("declared length")),
-        "{job}"
-    );
+    assert_succeeded_with_warning(&job, "declared length");
     let whole = srv.submit(full, &[]).await;
     let job = srv.wait_finished(&whole, GEN).await;
     assert_eq!(job["warnings"], serde_json::json!([]), "{job}");

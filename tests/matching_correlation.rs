@@ -236,6 +236,7 @@ fn example_pair_from_a_music_analysis() {
         beats_continued: [0, 0],
         sounding_s: None,
         pauses_s: Vec::new(),
+        pulse_strength: None,
         feature_names: (0..30).map(|i| format!("f{i}")).collect(),
         segments: (0..3).map(seg).collect(),
     };

@@ -95,3 +95,42 @@ pub fn f_measure(est: &[f64], reference: &[f64]) -> f64 {
         2.0 * p * r / (p + r)
     }
 }
+
+/// Onsets from `start` to `secs` whose gaps are drawn uniformly from `[lo, hi)` seconds by
+/// a fixed linear congruential generator: with a wide range no tempo repeats.
+pub fn scattered_onsets(seed: u64, start: f64, secs: f64, lo: f64, hi: f64) -> Vec<f64> {
+    let mut state = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    let mut uniform = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = Vec::new();
+    let mut t = start;
+    while t < secs {
+        out.push(t);
+        t += lo + (hi - lo) * uniform();
+    }
+    out
+}
+
+/// Plucked notes (a partial and its octave, decaying over about a second) at `onsets`,
+/// their pitches walking a two-octave scale, `secs` long at `sr`.
+pub fn notes(onsets: &[f64], secs: f64, sr: u32) -> Vec<f32> {
+    let n = (secs * sr as f64) as usize;
+    let mut y = vec![0f32; n];
+    for (k, &t0) in onsets.iter().enumerate() {
+        let f = 220.0 * 2f64.powf(((k * 7) % 25) as f64 / 12.0);
+        let s = (t0 * sr as f64) as usize;
+        for i in 0..(1.5 * sr as f64) as usize {
+            let Some(v) = y.get_mut(s + i) else { break };
+            let t = i as f64 / sr as f64;
+            let w = std::f64::consts::TAU * f * t;
+            *v += (0.3 * (-3.0 * t).exp() * (w.sin() + 0.5 * (2.0 * w).sin())) as f32;
+        }
+    }
+    y
+}

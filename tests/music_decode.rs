@@ -151,6 +151,32 @@ fn steady_tone_has_no_beat() {
     assert_eq!(e.to_string(), "no beat found in the music");
 }
 
+/// Notes at random intervals keep no tempo: the analysis still gives beats to dance to
+/// and says the pulse is weak. The same notes jittered by ±15 % around 90 BPM keep one.
+#[test]
+fn music_without_a_steady_beat_is_analysed_and_flagged() {
+    let sr = 22_050;
+    let free = notes(&scattered_onsets(3, 0.5, 60.0, 0.1, 2.0), 60.0, sr);
+    let a = music::analyze_bytes(&wav_i16(&free, sr), &Limits::default())
+        .expect("free-time notes are danced");
+    let strength = a.pulse_strength.expect("measured");
+    assert!(a.weak_pulse(), "pulse strength {strength}");
+    assert!(
+        a.beats_s.len() >= 16 && !a.segments.is_empty(),
+        "{} beats",
+        a.beats_s.len()
+    );
+
+    let period = 60.0 / 90.0;
+    // Each note off its grid by up to 15 % of the period (the golden angle scatters them).
+    let kept: Vec<f64> = (0..88)
+        .map(|k| 0.5 + period * (k as f64 + 0.15 * (k as f64 * 2.399_963).sin()))
+        .collect();
+    let steady = notes(&kept, 60.0, sr);
+    let b = music::analyze_bytes(&wav_i16(&steady, sr), &Limits::default()).unwrap();
+    assert!(!b.weak_pulse(), "pulse strength {:?}", b.pulse_strength);
+}
+
 #[test]
 fn caps_on_size_duration_and_channels() {
     let ogg = read("race1_12s.ogg");

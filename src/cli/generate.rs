@@ -155,6 +155,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )
     .with_context(|| format!("{}", args.music.display()))?;
     bar.finish_and_clear();
+    for w in &generated.warnings {
+        eprintln!("warning: {w}");
+    }
     let body = generated
         .output(format)
         .with_context(|| format!("the pipeline made no {} output", format.name()))?;

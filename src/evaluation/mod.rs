@@ -347,6 +347,7 @@ mod energy_tests {
             beats_continued: [0, 0],
             sounding_s: None,
             pauses_s: Vec::new(),
+            pulse_strength: None,
             feature_names: Vec::new(),
             segments,
         }

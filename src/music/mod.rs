@@ -40,8 +40,11 @@ const MIN_BEATS: usize = 4;
 /// Mean onset strength (dB of mel flux per frame) below which nothing changes: a steady
 /// tone or drone has ~0.003, music ~1.
 const MIN_MEAN_ONSET_DB: f32 = 0.05;
-/// Tempogram peak (mean normalised autocorrelation) below which no pulse repeats.
-const MIN_PULSE_STRENGTH: f64 = 0.1;
+/// Tempogram peak (mean normalised autocorrelation) below which no pulse repeats: the
+/// music is still danced, on the beats the tracker chose, and the analysis says the pulse
+/// is weak ([`MusicAnalysis::weak_pulse`]). On the bundled tracks and their excerpts the
+/// peak is 0.28-0.92; notes at random intervals of 0.1-2 s give 0.02-0.05.
+pub const WEAK_PULSE_STRENGTH: f64 = 0.1;
 /// Peak level below which the music counts as silent (−80 dBFS).
 const SILENCE_PEAK: f32 = 1e-4;
 
@@ -72,6 +75,11 @@ pub struct MusicAnalysis {
     /// holds still (`synthesis::rest`). Empty in analyses stored before it was measured.
     #[serde(default)]
     pub pauses_s: Vec<[f64; 2]>,
+    /// How strongly a tempo repeats: the tempogram's peak (mean normalised
+    /// autocorrelation of the onset envelope at the chosen lag). `None` in analyses
+    /// stored before it was kept.
+    #[serde(default)]
+    pub pulse_strength: Option<f64>,
     pub feature_names: Vec<String>,
     pub segments: Vec<MusicSegment>,
 }
@@ -310,10 +318,9 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
         },
     );
     let mean_onset = bt.onset.iter().sum::<f32>() / bt.onset.len().max(1) as f32;
-    if bt.beat_frames.len() < MIN_BEATS
-        || mean_onset < MIN_MEAN_ONSET_DB
-        || bt.pulse_strength < MIN_PULSE_STRENGTH
-    {
+    // A weak pulse (rubato, free time) is still danced; too few beats or an envelope that
+    // never moves (a steady tone, a drone) is not music to dance to.
+    if bt.beat_frames.len() < MIN_BEATS || mean_onset < MIN_MEAN_ONSET_DB {
         return Err(MusicError::NoBeat);
     }
     let fr = onset_frame_rate();
@@ -392,9 +399,19 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
             })
             .collect(),
         beats_s,
+        pulse_strength: Some(bt.pulse_strength),
         feature_names: feature_names().iter().map(|s| s.to_string()).collect(),
         segments,
     })
+}
+
+impl MusicAnalysis {
+    /// The music has no steady beat (its pulse strength is below
+    /// [`WEAK_PULSE_STRENGTH`]): the beats are the tracker's best guess at a tempo the
+    /// music does not keep.
+    pub fn weak_pulse(&self) -> bool {
+        self.pulse_strength.is_some_and(|p| p < WEAK_PULSE_STRENGTH)
+    }
 }
 
 /// Mean RMS (dB) and mean onset strength over frames `[a, b)`.
