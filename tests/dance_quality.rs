@@ -389,7 +389,8 @@ fn the_landed_share_predicts_the_beat_alignment_of_the_written_dance() {
     let third = pairs.len() / 3;
     let mean = |v: &[(f64, f64)]| v.iter().map(|p| p.1).sum::<f64>() / v.len() as f64;
     let (low, high) = (mean(&pairs[..third]), mean(&pairs[pairs.len() - third..]));
-    let r = pearson(&pairs);
+    let (x, y): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
+    let r = dancegraph::matching::correlation::pearson(&x, &y).expect("shares and scores vary");
     assert!(
         high > low + 0.25 && r > 0.8,
         "written BAS {low:.3} for the lowest shares, {high:.3} for the highest; r = {r:.3}"
@@ -417,21 +418,6 @@ fn speed_minima(
         .filter(|&t| t > from_s && t < to_s)
         .collect();
     (e, minima)
-}
-
-fn pearson(pairs: &[(f64, f64)]) -> f64 {
-    let n = pairs.len() as f64;
-    let (mx, my) = (
-        pairs.iter().map(|p| p.0).sum::<f64>() / n,
-        pairs.iter().map(|p| p.1).sum::<f64>() / n,
-    );
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for &(x, y) in pairs {
-        sxy += (x - mx) * (y - my);
-        sxx += (x - mx).powi(2);
-        syy += (y - my).powi(2);
-    }
-    sxy / (sxx * syy).sqrt().max(1e-12)
 }
 
 /// Foot locking (at the seams) and blending do not move the accents off the beat: on

@@ -426,16 +426,13 @@ pub fn match_song(
         });
     }
     // The random walk has no beat term: its windows' landed shares are not measured.
-    let walk = SongFilter {
-        landed: None,
+    let filter = SongFilter {
+        landed: filter
+            .landed
+            .filter(|_| strategy != super::Strategy::Random),
         ..filter.clone()
     };
-    let filter = if strategy == super::Strategy::Random {
-        &walk
-    } else {
-        filter
-    };
-    let song = song_graph(graph, filter, opts.cache_bytes)?;
+    let song = song_graph(graph, &filter, opts.cache_bytes)?;
     let z = super::normalize::normalise_music(music.features, music.stats.0, music.stats.1)?;
     let energy = FeatureStats::from_rows(music.energy)?.normalise_rows(music.energy)?;
     let correlates: Vec<Vec<f64>> = z

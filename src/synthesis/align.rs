@@ -56,8 +56,14 @@ pub struct Stretch<'a> {
     pub fps: f64,
 }
 
+/// How well an accent `d` seconds from a beat lands on it: the BAS kernel
+/// `exp(−d² / 2σ²)`.
+pub(super) fn hit(d: f64) -> f64 {
+    (-d * d / (2.0 * SIGMA_S * SIGMA_S)).exp()
+}
+
 fn miss(d: f64) -> f64 {
-    1.0 - (-d * d / (2.0 * SIGMA_S * SIGMA_S)).exp()
+    1.0 - hit(d)
 }
 
 /// Index of the nearest of the sorted `times` to `t` (`None` when there are none).

@@ -9,11 +9,11 @@
 //! the grid count and the share the warp lands are uncorrelated (r between −0.3 and +0.3,
 //! clip by clip). So the share is measured on the warp itself, at the song's speed.
 
-use super::align::{nearest, SIGMA_S};
+use super::align::{hit, nearest};
 use super::compose::{build_runs, slots_of, DanceSegment, Source, SynthesisOptions};
 use super::SpeedLimits;
 
-/// Mean over the accents of window `node` of `exp(−d² / 2σ²)` (σ = [`SIGMA_S`], the
+/// Mean over the accents of window `node` of `exp(−d² / 2σ²)` (σ = [`SIGMA_S`](super::align::SIGMA_S), the
 /// kernel of the AIST++ beat-alignment score), `d` from the music time the warp shows the
 /// accent at to the nearest music beat, when the window plays one 16-beat segment of
 /// `segment_s` seconds on a steady beat, warped and cut into runs as `synthesize` does
@@ -49,8 +49,7 @@ pub fn landed_share(src: &Source<'_>, node: usize, segment_s: f64, limits: Speed
             .iter()
             .filter(|a| a.frame > c0 && a.frame < c1)
         {
-            let d = nearest(run.warp.time_at(a.frame), beats);
-            sum += (-d * d / (2.0 * SIGMA_S * SIGMA_S)).exp();
+            sum += hit(nearest(run.warp.time_at(a.frame), beats));
             count += 1;
         }
     }
