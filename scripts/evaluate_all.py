@@ -49,6 +49,13 @@ def dance(args, db, tmp, track, strategy, seed):
     return e
 
 
+def source_s(e=None):
+    """Seconds of distinct source motion a dance plays (`warp.source_s`; n/a from a build
+    without it or without a dance)."""
+    v = (e or {}).get("report", {}).get("warp", {}).get("source_s")
+    return "n/a" if v is None else f"{v:.0f}"
+
+
 def fmt(v, d=3):
     return "n/a" if v is None else f"{v:.{d}f}"
 
@@ -136,14 +143,14 @@ def tables(args, rows):
 
     print("\n### Motion quality\n")
     print("| track | seam jump matched | foot skate matched | foot skate random | jerk ratio matched | "
-          "jerk ratio random (max) | speed range | max speed step / frame |")
-    print("|---|---|---|---|---|---|---|---|")
+          "jerk ratio random (max) | speed range | max speed step / frame | source motion s, matched / random |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, m, rs in rows:
         w = m["report"]["warp"]
         print(f"| {name} | {fmt(m['seam_jump_ratio'], 2)} | {m['foot_skating']['ratio']:.3f} | "
               f"{mean([r['foot_skating']['ratio'] for r in rs]):.3f} | {m['jerk_ratio']:.1f} | "
               f"{max(r['jerk_ratio'] for r in rs):.1f} | {w['min_speed']:.2f}-{w['max_speed']:.2f} | "
-              f"{w['max_speed_step']:.3f} |")
+              f"{w['max_speed_step']:.3f} | {source_s(m)} / {source_s(*rs[:1])} |")
 
     def summary(label, key, fn=mean):
         mv = fn([key(m) for _, m, _ in rows])
@@ -172,6 +179,8 @@ def tables(args, rows):
     summary("seam jump ratio", lambda e: e["seam_jump_ratio"])
     summary("foot skating", lambda e: e["foot_skating"]["ratio"])
     summary("jerk ratio (max / p95)", lambda e: e["jerk_ratio"])
+    summary("source motion s per song s", lambda e: e["report"]["warp"]["source_s"] / e["report"]["duration_s"]
+            if "source_s" in e["report"]["warp"] else None)
     full = [(n, m, rs) for n, m, rs in rows if len(m["report"]["segments"]) >= 6]
     pos = sum(1 for _, m, _ in full if (m["energy_correlation"] or 0) > 0)
     above = sum(1 for _, m, rs in rows if (m.get("structure") or {}).get("r") is not None and all(

@@ -649,6 +649,81 @@ fn the_dance_holds_still_where_the_music_stops_and_comes_in_with_it() {
     }
 }
 
+/// The report says how much distinct source motion a dance plays (`warp.source_s`): never
+/// more than its style's clips hold, nor than the song at the fastest speed played; a
+/// style with a few seconds of material (Charleston: two clips, about 8 s) repeats it
+/// over a 30 s song, where salsa's two dozen clips need not.
+#[test]
+fn the_report_counts_the_source_motion_a_dance_plays() {
+    let lib = library();
+    let (bytes, m, _) = music("race1-jt_0-30s.ogg");
+    let mut played = std::collections::BTreeMap::new();
+    for style in ["charleston", "salsa"] {
+        let (_, report) = dance(
+            &bytes,
+            &GenerateOptions {
+                style: Some(style.into()),
+                ..Default::default()
+            },
+        );
+        let warp = &report["warp"];
+        let source = warp["source_s"].as_f64().unwrap();
+        let material: f64 = lib
+            .clips
+            .iter()
+            .filter(|c| c.style.as_deref() == Some(style))
+            .map(|c| (c.frame_count - 1) as f64 / c.fps)
+            .sum();
+        let fastest = warp["max_speed"].as_f64().unwrap() * m.duration_s;
+        assert!(
+            source > 0.0 && source <= material + 1e-9 && source <= fastest + 1e-9,
+            "{style}: {source:.2} s of {material:.2} s, song {:.2} s",
+            m.duration_s
+        );
+        played.insert(style, source);
+    }
+    assert!(
+        played["charleston"] < 0.5 * m.duration_s && played["salsa"] > played["charleston"],
+        "{played:?} over {:.2} s",
+        m.duration_s
+    );
+}
+
+/// A style of a few seconds of motion is not looped over a song it was not asked for: at
+/// 170 BPM, the tempo the two Charleston clips (about 8 s of motion) step at, the style
+/// prior paid Charleston's discount on every repeat and the dance played 4.3 s of one
+/// clip over the 30 s. It pays only for motion not yet danced (docs/matching.md), so the
+/// dance shows at least half its length in distinct motion, still on the beat; asked for,
+/// Charleston is danced, and loops.
+#[test]
+fn a_thin_style_is_not_looped_over_a_song_under_any() {
+    let (bytes, m, y) = music("music/laboratory_30s.ogg");
+    let (clip, report) = dance(&bytes, &GenerateOptions::default());
+    let source = report["warp"]["source_s"].as_f64().unwrap();
+    assert!(
+        source >= 0.5 * m.duration_s,
+        "{source:.1} s of motion over {:.1} s: {:?}",
+        m.duration_s,
+        report["segments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["clip"].as_str().unwrap().to_string())
+            .collect::<Vec<_>>()
+    );
+    let e = evaluate(&m, &y, &clip);
+    assert!(e.beats.bas_aist_excess >= 0.25, "{:?}", e.beats);
+    let (_, asked) = dance(
+        &bytes,
+        &GenerateOptions {
+            style: Some("charleston".into()),
+            ..Default::default()
+        },
+    );
+    let looped = asked["warp"]["source_s"].as_f64().unwrap();
+    assert!(looped < 0.5 * m.duration_s, "{looped:.1} s");
+}
+
 /// Every style of the bundled library is in the graph, and a style asked for is the only
 /// one danced.
 #[test]

@@ -5,7 +5,7 @@ use dancegraph::graph::{Edge, MotionGraph, Node};
 use dancegraph::matching::exhaustive::exhaustive_search;
 use dancegraph::matching::{
     beam_search, choose_path, default_model, earned_prior, search, search_with, ssm, style_prior,
-    BeamOptions, CorrelationModel, MatchError, MatchOptions, MotionSpace,
+    BeamOptions, CorrelationModel, MatchError, MatchOptions, MotionSpace, NodeCosts,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -730,7 +730,7 @@ fn profile_term_prefers_windows_that_follow_the_bars() {
             &space,
             &music,
             &music,
-            (&[], &[]),
+            NodeCosts::default(),
             Profiles {
                 music: music_bars,
                 nodes,
@@ -773,7 +773,7 @@ fn profile_term_prefers_windows_that_follow_the_bars() {
             &space,
             &music,
             &music,
-            (&[], &[]),
+            NodeCosts::default(),
             Profiles { music: m, nodes: n },
             &none,
             Strategy::Matched,

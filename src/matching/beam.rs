@@ -23,9 +23,9 @@ pub struct Candidate {
 }
 
 /// A cost the search adds to the SSM term, step by step: the cost of putting `node` at
-/// segment `t` after `prev` (None at t = 0).
+/// segment `t = prefix.len()` after the path `prefix` (empty at t = 0).
 pub trait StepCost: Sync {
-    fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64;
+    fn step(&self, prefix: &[usize], node: usize) -> f64;
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -200,7 +200,7 @@ pub fn beam_search_with(
     } else {
         1.0
     };
-    let first = |i: usize| extra.map_or(0.0, |x| x.step(0, None, i));
+    let first = |i: usize| extra.map_or(0.0, |x| x.step(&[], i));
     if segments == 1 {
         let mut all: Vec<Candidate> = (0..n)
             .map(|i| Candidate {
@@ -242,7 +242,7 @@ pub fn beam_search_with(
                 .iter()
                 .map(|&next| {
                     let d = step_cost(space, music_ssm, segments, &prefix, next as usize);
-                    let x = extra.map_or(0.0, |x| x.step(t, Some(s.node as usize), next as usize));
+                    let x = extra.map_or(0.0, |x| x.step(&prefix, next as usize));
                     State {
                         cost: s.cost + d / scale + x,
                         ssm: s.ssm + d,

@@ -274,6 +274,11 @@ struct Deviation<'a> {
     /// divided by the segment count).
     prior: &'a [f64],
     style_weight: f64,
+    /// The largest group's prior, the highest: what a window whose motion the path has
+    /// already danced all of costs ([`Deviation::node`]).
+    repeat_prior: f64,
+    /// Per local node, the graph units it plays (empty: each window is its own motion).
+    material: &'a [Vec<usize>],
     /// Bar profiles of the segments and the local nodes, with their weight (already
     /// divided by the segment count); no music profiles: no term.
     profiles: profile::Profiles<'a>,
@@ -292,20 +297,51 @@ impl Deviation<'_> {
         }
     }
 
-    /// The beat term and the style prior of a node (0 where they are not known): what a
-    /// node costs wherever it is put.
-    fn node(&self, node: usize) -> f64 {
+    /// The beat term and the style prior of a node (0 where they are not known) after
+    /// the path `before`.
+    ///
+    /// The prior pays for the motion a style brings, not for playing it again: a
+    /// discounted window's prior `p` moves towards the largest group's `p_max` by the
+    /// share of its motion the path `before` has already danced,
+    /// `p' = p_max − f·(p_max − p)`, `f` the share of its units that no window of `before`
+    /// holds (of the window itself, when units are not known). The prior undoes the
+    /// largest group's advantage of numbers in *choosing* motion; motion already danced is
+    /// no new choice, and with its discount on every repeat a style of a few seconds of
+    /// motion fills a whole song by looping them (a 170 s song danced on 3.7 s of one
+    /// Charleston clip, docs/matching.md). The largest group's windows cost what they did.
+    fn node(&self, before: &[usize], node: usize) -> f64 {
         let beat = self
             .off_beat
             .get(node)
             .map_or(0.0, |s| self.beat_weight * s);
-        beat + self.prior.get(node).map_or(0.0, |p| self.style_weight * p)
+        let prior = self.prior.get(node).map_or(0.0, |&p| {
+            if p < self.repeat_prior {
+                self.repeat_prior - self.fresh(before, node) * (self.repeat_prior - p)
+            } else {
+                p
+            }
+        });
+        beat + self.style_weight * prior
+    }
+
+    /// The share of `node`'s motion (its units) that no window of `before` plays.
+    fn fresh(&self, before: &[usize], node: usize) -> f64 {
+        match self.material.get(node) {
+            Some(units) if !units.is_empty() => {
+                let played = |u: &usize| before.iter().any(|&b| self.material[b].contains(u));
+                units.iter().filter(|u| !played(u)).count() as f64 / units.len() as f64
+            }
+            _ if before.contains(&node) => 0.0,
+            _ => 1.0,
+        }
     }
 }
 
 impl StepCost for Deviation<'_> {
-    fn step(&self, t: usize, prev: Option<usize>, node: usize) -> f64 {
-        let fixed = self.node(node) + self.profile(t, node);
+    fn step(&self, prefix: &[usize], node: usize) -> f64 {
+        let t = prefix.len();
+        let prev = prefix.last().copied();
+        let fixed = self.node(prefix, node) + self.profile(t, node);
         if self.weight == 0.0 {
             return fixed;
         }
@@ -351,6 +387,18 @@ fn diversity(paths: &[&[usize]]) -> f64 {
     }
 }
 
+/// What each local node costs wherever it is put, and the motion it plays.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NodeCosts<'a> {
+    /// Per node, the share of its accents that will miss the beat (empty: no beat term).
+    pub off_beat: &'a [f64],
+    /// Per node, the style prior in nats (empty: none).
+    pub prior: &'a [f64],
+    /// Per node, the graph units it plays, for the prior's repeats ([`Deviation::node`];
+    /// empty: each window is its own motion).
+    pub material: &'a [Vec<usize>],
+}
+
 /// Both steps on normalised music: `music` (segments × 30) for the SSM, `correlates`
 /// (segments × the model's music features) for Eq. 12, `off_beat` (per node of `space`,
 /// or empty) for the beat term, `prior` (per node, in nats, or empty) for the style prior.
@@ -370,7 +418,11 @@ pub fn search(
         space,
         music,
         correlates,
-        (off_beat, prior),
+        NodeCosts {
+            off_beat,
+            prior,
+            material: &[],
+        },
         profile::Profiles::default(),
         model,
         strategy,
@@ -385,7 +437,7 @@ fn check_lengths(
     space: &MotionSpace,
     music: &[Vec<f64>],
     correlates: &[Vec<f64>],
-    (off_beat, prior): (&[f64], &[f64]),
+    terms: &NodeCosts<'_>,
     profiles: &profile::Profiles<'_>,
 ) -> Result<(), MatchError> {
     let per_node = |n: usize, what: &str| {
@@ -409,8 +461,9 @@ fn check_lengths(
     if music.is_empty() || correlates.len() != music.len() {
         return Err(MatchError::NoSegments);
     }
-    per_node(off_beat.len(), "off-beat shares")?;
-    per_node(prior.len(), "style priors")
+    per_node(terms.off_beat.len(), "off-beat shares")?;
+    per_node(terms.prior.len(), "style priors")?;
+    per_node(terms.material.len(), "unit lists")
 }
 
 /// [`search`] with the bar profiles of the segments and of the local nodes (each empty or
@@ -420,7 +473,7 @@ pub fn search_with(
     space: &MotionSpace,
     music: &[Vec<f64>],
     correlates: &[Vec<f64>],
-    (off_beat, prior): (&[f64], &[f64]),
+    terms: NodeCosts<'_>,
     profiles: profile::Profiles<'_>,
     model: &CorrelationModel,
     strategy: Strategy,
@@ -428,7 +481,10 @@ pub fn search_with(
     opts: &MatchOptions,
 ) -> Result<MatchResult, MatchError> {
     opts.validate()?;
-    check_lengths(space, music, correlates, (off_beat, prior), &profiles)?;
+    check_lengths(space, music, correlates, &terms, &profiles)?;
+    let NodeCosts {
+        off_beat, prior, ..
+    } = terms;
     model.validate(correlates[0].len(), space.dims())?;
     let segments = music.len();
     let music_ssm = ssm(music);
@@ -481,6 +537,8 @@ pub fn search_with(
                 beat_weight: opts.beat_weight / segments as f64,
                 prior: if styled { prior } else { &[] },
                 style_weight: opts.style_weight / segments as f64,
+                repeat_prior: prior.iter().copied().fold(0.0, f64::max),
+                material: terms.material,
                 profiles,
                 profile_weight: if profiled {
                     opts.profile_weight / segments as f64
@@ -512,7 +570,7 @@ pub fn search_with(
                 d + path
                     .iter()
                     .enumerate()
-                    .map(|(t, &i)| cost.node(i) + cost.profile(t, i))
+                    .map(|(t, &i)| cost.node(&path[..t], i) + cost.profile(t, i))
                     .sum::<f64>()
             };
             let (rank, best) = found
@@ -524,5 +582,68 @@ pub fn search_with(
                 .expect("at least one candidate");
             Ok(finish(best.path, count, rank, spread))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The style prior of a discounted window moves to the largest group's by the share
+    /// of its units the path has already danced; the largest group's windows, and a path
+    /// without the window's motion, keep their own.
+    #[test]
+    fn the_style_prior_pays_only_for_motion_not_yet_danced() {
+        let model = CorrelationModel {
+            name: String::new(),
+            provenance: String::new(),
+            pairs: Vec::new(),
+        };
+        let music = vec![vec![0.0]; 4];
+        let space = MotionSpace::from_parts(vec![vec![0.0]; 4], vec![vec![0]; 4], 0).unwrap();
+        // Windows 0-2 are a small style (prior 0) over units 0-2; window 3 is the largest
+        // group's (prior 2).
+        let material = vec![vec![0, 1], vec![1, 2], vec![2], vec![7]];
+        let prior = [0.0, 0.0, 0.0, 2.0];
+        fn cost<'a>(
+            (model, music, space): (&'a CorrelationModel, &'a [Vec<f64>], &'a MotionSpace),
+            prior: &'a [f64],
+            material: &'a [Vec<usize>],
+        ) -> Deviation<'a> {
+            Deviation {
+                model,
+                music,
+                space,
+                weight: 0.0,
+                off_beat: &[],
+                beat_weight: 0.0,
+                prior,
+                style_weight: 1.0,
+                repeat_prior: 2.0,
+                material,
+                profiles: profile::Profiles::default(),
+                profile_weight: 0.0,
+            }
+        }
+        let parts = (&model, music.as_slice(), &space);
+        let with_units = cost(parts, &prior, &material);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(with_units.node(&[], 0), 0.0));
+        assert!(close(with_units.node(&[3], 0), 0.0), "other motion danced");
+        assert!(close(with_units.node(&[2], 1), 1.0), "half of it danced");
+        assert!(close(with_units.node(&[1], 0), 1.0), "half of it danced");
+        assert!(
+            close(with_units.node(&[3, 0, 2], 1), 2.0),
+            "all of it danced"
+        );
+        assert!(close(with_units.node(&[0], 0), 2.0), "the window again");
+        assert!(
+            close(with_units.node(&[3, 3], 3), 2.0),
+            "the largest group's"
+        );
+        // Without units, a window is its own motion.
+        let by_window = cost(parts, &prior, &[]);
+        assert!(close(by_window.node(&[1], 0), 0.0));
+        assert!(close(by_window.node(&[1, 0], 0), 2.0));
     }
 }

@@ -77,6 +77,8 @@ pub struct SongGraph {
     /// Bar profile of each local node (`profile::window_profile`), scaled by their spread
     /// over the song graph.
     pub profile: Vec<Option<super::profile::Profile>>,
+    /// Graph units each local node plays (what the style prior counts as danced).
+    pub material: Vec<Vec<usize>>,
 }
 
 impl SongGraph {
@@ -249,6 +251,10 @@ pub fn song_graph(
         .map(|&g| super::profile::window_profile(graph, g))
         .collect();
     super::profile::normalise(&mut profile, 0.0);
+    let material = nodes
+        .iter()
+        .map(|&g| graph.nodes[g].units.clone())
+        .collect();
     Ok(SongGraph {
         nodes,
         speeds,
@@ -258,6 +264,7 @@ pub fn song_graph(
         off_beat,
         prior,
         profile,
+        material,
     })
 }
 
@@ -450,7 +457,11 @@ pub fn match_song(
         &song.space,
         &z,
         &correlates,
-        (&song.off_beat, &song.prior),
+        super::NodeCosts {
+            off_beat: &song.off_beat,
+            prior: &song.prior,
+            material: &song.material,
+        },
         super::profile::Profiles {
             music: &bars,
             nodes: &song.profile,

@@ -68,6 +68,10 @@ pub struct WarpReport {
     /// starts, after it ends and in its pauses; `rest.rs`). The speeds above leave those
     /// frames out, and the eases into and out of rest.
     pub held_s: f64,
+    /// Seconds of distinct source motion the dance plays: per clip, the union of the
+    /// frame stretches its runs cover, at the clip's own rate. A dance much longer than
+    /// this repeats its material ([`source_seconds`]).
+    pub source_s: f64,
 }
 
 impl WarpReport {
@@ -379,6 +383,42 @@ fn blend_window(src: &Source<'_>, runs: &[Run], slots: &[Slot], r: usize, blend_
     }
 }
 
+/// Seconds of distinct source motion `runs` play over `[0, duration_s]`: run `r` plays its
+/// clip's frames `warp(start_r) … warp(start_{r+1})`; the stretches are merged per clip
+/// and summed at each clip's frame rate. A short style looped through its own transitions
+/// shows here: a whole song danced on a few seconds of one clip.
+fn source_seconds(src: &Source<'_>, runs: &[Run], duration_s: f64) -> f64 {
+    let mut spans: Vec<(usize, f64, f64)> = runs
+        .iter()
+        .enumerate()
+        .map(|(r, run)| {
+            let end = runs.get(r + 1).map_or(duration_s, |n| n.start_s);
+            let last = (src.clips[run.clip].frame_count as f64 - 1.0).max(0.0);
+            let a = run.warp.frame_at(run.start_s).clamp(0.0, last);
+            let b = run.warp.frame_at(end.max(run.start_s)).clamp(0.0, last);
+            (run.clip, a.min(b), a.max(b))
+        })
+        .collect();
+    spans.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    let mut total = 0.0;
+    let mut open: Option<(usize, f64, f64)> = None;
+    for (c, a, b) in spans {
+        open = match open {
+            Some((oc, oa, ob)) if oc == c && a <= ob => Some((oc, oa, ob.max(b))),
+            done => {
+                if let Some((oc, oa, ob)) = done {
+                    total += (ob - oa) / src.clips[oc].fps;
+                }
+                Some((c, a, b))
+            }
+        };
+    }
+    if let Some((oc, oa, ob)) = open {
+        total += (ob - oa) / src.clips[oc].fps;
+    }
+    total
+}
+
 /// Lay `segments` on the time line `[0, duration_s]` at `fps`.
 pub fn synthesize(
     src: &Source<'_>,
@@ -418,6 +458,7 @@ pub fn synthesize(
         accents: runs.iter().map(|r| r.accents).sum(),
         released_pins: runs.iter().map(|r| r.released_pins).sum(),
         held_s: opts.rest.held_s(duration_s),
+        source_s: source_seconds(src, &runs, duration_s),
         ..WarpReport::default()
     };
     let mut prev: Option<(usize, f64)> = None;
