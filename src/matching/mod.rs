@@ -278,7 +278,7 @@ struct Deviation<'a> {
     /// already danced all of costs ([`Deviation::node`]).
     repeat_prior: f64,
     /// Per local node, the graph units it plays (empty: each window is its own motion).
-    material: &'a [Vec<usize>],
+    material: &'a [&'a [usize]],
     /// Bar profiles of the segments and the local nodes, with their weight (already
     /// divided by the segment count); no music profiles: no term.
     profiles: profile::Profiles<'a>,
@@ -396,7 +396,7 @@ pub struct NodeCosts<'a> {
     pub prior: &'a [f64],
     /// Per node, the graph units it plays, for the prior's repeats ([`Deviation::node`];
     /// empty: each window is its own motion).
-    pub material: &'a [Vec<usize>],
+    pub material: &'a [&'a [usize]],
 }
 
 /// Both steps on normalised music: `music` (segments × 30) for the SSM, `correlates`
@@ -603,12 +603,12 @@ mod tests {
         let space = MotionSpace::from_parts(vec![vec![0.0]; 4], vec![vec![0]; 4], 0).unwrap();
         // Windows 0-2 are a small style (prior 0) over units 0-2; window 3 is the largest
         // group's (prior 2).
-        let material = vec![vec![0, 1], vec![1, 2], vec![2], vec![7]];
+        let material: [&[usize]; 4] = [&[0, 1], &[1, 2], &[2], &[7]];
         let prior = [0.0, 0.0, 0.0, 2.0];
         fn cost<'a>(
             (model, music, space): (&'a CorrelationModel, &'a [Vec<f64>], &'a MotionSpace),
             prior: &'a [f64],
-            material: &'a [Vec<usize>],
+            material: &'a [&'a [usize]],
         ) -> Deviation<'a> {
             Deviation {
                 model,

@@ -77,8 +77,6 @@ pub struct SongGraph {
     /// Bar profile of each local node (`profile::window_profile`), scaled by their spread
     /// over the song graph.
     pub profile: Vec<Option<super::profile::Profile>>,
-    /// Graph units each local node plays (what the style prior counts as danced).
-    pub material: Vec<Vec<usize>>,
 }
 
 impl SongGraph {
@@ -251,10 +249,6 @@ pub fn song_graph(
         .map(|&g| super::profile::window_profile(graph, g))
         .collect();
     super::profile::normalise(&mut profile, 0.0);
-    let material = nodes
-        .iter()
-        .map(|&g| graph.nodes[g].units.clone())
-        .collect();
     Ok(SongGraph {
         nodes,
         speeds,
@@ -264,7 +258,6 @@ pub fn song_graph(
         off_beat,
         prior,
         profile,
-        material,
     })
 }
 
@@ -440,6 +433,12 @@ pub fn match_song(
         ..filter.clone()
     };
     let song = song_graph(graph, &filter, opts.cache_bytes)?;
+    // The graph units each offered window plays: what the style prior counts as danced.
+    let material: Vec<&[usize]> = song
+        .nodes
+        .iter()
+        .map(|&g| graph.nodes[g].units.as_slice())
+        .collect();
     let z = super::normalize::normalise_music(music.features, music.stats.0, music.stats.1)?;
     let energy = FeatureStats::from_rows(music.energy)?.normalise_rows(music.energy)?;
     let correlates: Vec<Vec<f64>> = z
@@ -460,7 +459,7 @@ pub fn match_song(
         super::NodeCosts {
             off_beat: &song.off_beat,
             prior: &song.prior,
-            material: &song.material,
+            material: &material,
         },
         super::profile::Profiles {
             music: &bars,

@@ -400,23 +400,17 @@ fn source_seconds(src: &Source<'_>, runs: &[Run], duration_s: f64) -> f64 {
         })
         .collect();
     spans.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
-    let mut total = 0.0;
-    let mut open: Option<(usize, f64, f64)> = None;
+    let mut merged: Vec<(usize, f64, f64)> = Vec::with_capacity(spans.len());
     for (c, a, b) in spans {
-        open = match open {
-            Some((oc, oa, ob)) if oc == c && a <= ob => Some((oc, oa, ob.max(b))),
-            done => {
-                if let Some((oc, oa, ob)) = done {
-                    total += (ob - oa) / src.clips[oc].fps;
-                }
-                Some((c, a, b))
-            }
-        };
+        match merged.last_mut() {
+            Some(last) if last.0 == c && a <= last.2 => last.2 = last.2.max(b),
+            _ => merged.push((c, a, b)),
+        }
     }
-    if let Some((oc, oa, ob)) = open {
-        total += (ob - oa) / src.clips[oc].fps;
-    }
-    total
+    merged
+        .iter()
+        .map(|&(c, a, b)| (b - a) / src.clips[c].fps)
+        .sum()
 }
 
 /// Lay `segments` on the time line `[0, duration_s]` at `fps`.
