@@ -122,6 +122,65 @@ type Pick = ((f64, f64), Vec<usize>, Vec<Vec<usize>>);
 /// windows. `styled` marks the windows of the requested style, `unit_speeds` the slowest
 /// and fastest unit of each window at the song's tempo.
 fn pick_band(graph: &MotionGraph, styled: &[bool], unit_speeds: &[(f64, f64)]) -> Option<Pick> {
+    pick_in_tiers(graph, styled, unit_speeds, true)
+}
+
+/// The song graph under `--style any`: each style's windows as that style alone would be
+/// offered them, joined. For each style (windows across two styles are a group of their
+/// own) the band is picked as [`pick_band`] picks it for the style alone, within the
+/// playback limits in single or half time (its first two tiers); the windows of each
+/// style's band are kept, with those of the band [`pick_band`] picks over all styles at
+/// once (the largest style's, which may need double time or any speed), and the largest
+/// strongly connected component of them all is offered, never fewer windows than the
+/// all-styles band alone.
+///
+/// Why: one band for all styles is the band of the style with most material at the song's
+/// tempo, and a style whose clips are a little faster or slower than that style's had no
+/// window in it and was never offered, though `--style` offers it within the playback
+/// limits. Whether such a window is taken is for the search's beat term and style prior to
+/// weigh, not for the band (docs/matching.md, "Under `any`, each style in its own band").
+fn pick_any(graph: &MotionGraph, styled: &[bool], unit_speeds: &[(f64, f64)]) -> Option<Pick> {
+    let whole = pick_band(graph, styled, unit_speeds)?;
+    let mut groups = std::collections::BTreeMap::<Option<&str>, Vec<bool>>::new();
+    for (i, n) in graph.nodes.iter().enumerate() {
+        if styled[i] {
+            groups
+                .entry(n.style.as_deref())
+                .or_insert_with(|| vec![false; graph.nodes.len()])[i] = true;
+        }
+    }
+    if groups.len() < 2 {
+        return Some(whole);
+    }
+    let mut keep = vec![false; graph.nodes.len()];
+    let (mut lo, mut hi) = whole.0;
+    for &g in &whole.1 {
+        keep[g] = true;
+    }
+    for mask in groups.values() {
+        if let Some((band, members, _)) = pick_in_tiers(graph, mask, unit_speeds, false) {
+            lo = lo.min(band.0);
+            hi = hi.max(band.1);
+            for g in members {
+                keep[g] = true;
+            }
+        }
+    }
+    let (members, adjacency) = component(graph, &keep);
+    if members.len() <= whole.1.len() {
+        return Some(whole);
+    }
+    Some(((lo, hi), members, adjacency))
+}
+
+/// [`pick_band`]'s tiers in turn; without `fallback`, only single and half time within the
+/// playback limits (its first two tiers), and `None` when they have no window.
+fn pick_in_tiers(
+    graph: &MotionGraph,
+    styled: &[bool],
+    unit_speeds: &[(f64, f64)],
+    fallback: bool,
+) -> Option<Pick> {
     // Double time (a window of more than 16 motion beats on a 16-beat segment) puts
     // half its accents between the beats: it is offered only where nothing else fits.
     let double = |i: usize| graph.nodes[i].beats > 16;
@@ -141,7 +200,8 @@ fn pick_band(graph: &MotionGraph, styled: &[bool], unit_speeds: &[(f64, f64)]) -
         (true, &|b| !within(b), 1),
     ];
     let mut chosen: Option<Pick> = None;
-    for (allow_double, admits, min_windows) in tiers {
+    let tried = if fallback { tiers.len() } else { 2 };
+    for (allow_double, admits, min_windows) in tiers.into_iter().take(tried) {
         let mut best: Option<Pick> = None;
         for band in SPEED_BANDS.into_iter().chain([(0.0, f64::INFINITY)]) {
             if !admits(&band) {
@@ -211,8 +271,12 @@ pub fn song_graph(
                 })
         })
         .collect();
-    let (band, nodes, adjacency) =
-        pick_band(graph, &styled, &unit_speeds).ok_or(MatchError::NoPath { segments: 1 })?;
+    let pick = if filter.style.is_none() {
+        pick_any(graph, &styled, &unit_speeds)
+    } else {
+        pick_band(graph, &styled, &unit_speeds)
+    };
+    let (band, nodes, adjacency) = pick.ok_or(MatchError::NoPath { segments: 1 })?;
     // The share of each offered window's accents that will miss the beat: a warp per
     // window, so in parallel (the windows are independent).
     let off_beat: Vec<f64> = match filter.landed {
@@ -482,7 +546,7 @@ pub fn match_song(
 
 #[cfg(test)]
 mod tests {
-    use super::{earned_prior, pick_band, units_shown, MIN_FEW_WINDOWS, MIN_WINDOWS};
+    use super::{earned_prior, pick_any, pick_band, units_shown, MIN_FEW_WINDOWS, MIN_WINDOWS};
     use crate::graph::{Edge, MotionGraph, Node};
 
     /// Windows of `beats` motion beats, each group of `(count, beats, speed)` joined in a
@@ -553,6 +617,62 @@ mod tests {
         );
         // Nothing within the playback limits: whatever plays at any speed.
         assert_eq!(picked(&[(5, 16, 2.0), (3, 32, 0.3)]).0, 5);
+    }
+
+    /// Styled rings (`rings`), the first window of each ring after the first joined to the
+    /// first ring's first window by an edge, and back when `back`.
+    fn styled_rings(
+        groups: &[(&str, usize, usize, f64)],
+        back: bool,
+    ) -> (MotionGraph, Vec<(f64, f64)>) {
+        let plain: Vec<_> = groups.iter().map(|&(_, n, b, v)| (n, b, v)).collect();
+        let (mut g, speeds) = rings(&plain);
+        let mut first = 0;
+        for &(style, count, _, _) in groups {
+            for k in first..first + count {
+                g.nodes[k].style = Some(style.to_string());
+            }
+            if first > 0 {
+                // A transition like the rings' own edges, between the two rings.
+                let edge = |to| Edge {
+                    to,
+                    natural: false,
+                    ..g.edges[0][0].clone()
+                };
+                let (there, home) = (edge(first), edge(0));
+                g.edges[0].push(there);
+                if back {
+                    g.edges[first].push(home);
+                }
+            }
+            first += count;
+        }
+        (g, speeds)
+    }
+
+    /// Under `any` a style whose windows play only in a wider band than the largest
+    /// style's is offered in its own band, as `--style` would offer it; not in double
+    /// time or outside the playback limits, and not where the walk could not come back.
+    #[test]
+    fn any_style_offers_each_style_in_its_own_band() {
+        let groups = [
+            ("salsa", 30, 16, 1.0),
+            ("modern", 10, 16, 0.75),
+            ("charleston", 6, 32, 1.0),
+            ("lambada", 5, 16, 2.0),
+        ];
+        let (g, speeds) = styled_rings(&groups, true);
+        let all = vec![true; g.nodes.len()];
+        let (band, members, _) = pick_band(&g, &all, &speeds).expect("a band");
+        assert_eq!((band, members.len()), ((0.8, 1.25), 30));
+        let (band, members, adjacency) = pick_any(&g, &all, &speeds).expect("a band");
+        assert_eq!(band, (0.72, 1.4));
+        assert_eq!(members, (0..40).collect::<Vec<_>>());
+        assert_eq!(adjacency.len(), 40);
+        // Modern reached but never left: the largest style's band alone.
+        let (g, speeds) = styled_rings(&groups, false);
+        let (band, members, _) = pick_any(&g, &all, &speeds).expect("a band");
+        assert_eq!((band, members.len()), ((0.8, 1.25), 30));
     }
 
     #[test]
