@@ -315,6 +315,9 @@ pub struct Report {
     pub library_version: i64,
     /// Windows the song could use, and the playback-speed band that chose them.
     pub windows_offered: usize,
+    /// Of them, how many each style holds (`mixed`: windows across styles): a style the
+    /// dance does not use may have had no window at the song's tempo.
+    pub windows_offered_per_style: std::collections::BTreeMap<String, usize>,
     pub speed_band: (f64, f64),
     pub segments: Vec<crate::synthesis::Placement>,
     pub seams_s: Vec<f64>,
@@ -433,6 +436,7 @@ fn report(
         library: library.name.clone(),
         library_version: library.version,
         windows_offered: matched.offered,
+        windows_offered_per_style: matched.offered_per_style.clone(),
         speed_band: matched.band,
         segments: dance.placements.clone(),
         seams_s: dance.seams_s.clone(),

@@ -745,6 +745,9 @@ fn every_style_is_in_play_and_a_style_restricts_the_dance() {
                 ..Default::default()
             },
         );
+        let offered = report["windows_offered_per_style"].as_object().unwrap();
+        assert_eq!(offered.keys().collect::<Vec<_>>(), [style], "{offered:?}");
+        assert_eq!(offered[style], report["windows_offered"], "{offered:?}");
         for s in report["segments"].as_array().unwrap() {
             assert_eq!(s["style"], style, "{s}");
             for c in s["clips"].as_array().unwrap() {
@@ -774,6 +777,33 @@ fn every_style_is_in_play_and_a_style_restricts_the_dance() {
     )
     .unwrap_err();
     assert_eq!(err.code(), "unknown_style");
+}
+
+/// Under `any` each style is offered in the speed band it would get alone
+/// (docs/matching.md, "Under `any`, each style in its own band"): at 142 BPM salsa fills
+/// the narrowest band, where modern has no window, and one band for all styles offered
+/// salsa alone (298 windows); modern is now offered what `--style modern` offers it.
+#[test]
+fn under_any_each_style_is_offered_in_its_own_band() {
+    let (bytes, _, _) = music("music/chaos-fog_30s.ogg");
+    let (_, any) = dance(&bytes, &GenerateOptions::default());
+    let (_, modern) = dance(
+        &bytes,
+        &GenerateOptions {
+            style: Some("modern".into()),
+            ..Default::default()
+        },
+    );
+    let offered = any["windows_offered_per_style"].as_object().unwrap();
+    let total: u64 = offered.values().map(|v| v.as_u64().unwrap()).sum();
+    assert_eq!(Some(total), any["windows_offered"].as_u64(), "{offered:?}");
+    let alone = modern["windows_offered"].as_u64().unwrap();
+    assert!(alone > 0);
+    assert!(
+        offered.get("modern").and_then(|v| v.as_u64()).unwrap_or(0) >= alone,
+        "{offered:?} against {alone} modern windows offered alone"
+    );
+    assert!(offered["salsa"].as_u64().unwrap() > alone, "{offered:?}");
 }
 
 /// Known pose jumps are repaired at ingest and leave no jerk spike: a marker swap in CMU

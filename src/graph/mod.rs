@@ -138,6 +138,20 @@ impl MotionGraph {
         (b - a) / self.unit_fps.get(u).copied().unwrap_or(1.0)
     }
 
+    /// How many of `nodes` (indices into [`MotionGraph::nodes`]) each style holds;
+    /// windows across styles count as `mixed`.
+    pub fn nodes_per_style(
+        &self,
+        nodes: impl IntoIterator<Item = usize>,
+    ) -> std::collections::BTreeMap<String, usize> {
+        let mut out = std::collections::BTreeMap::new();
+        for g in nodes {
+            let style = self.nodes[g].style.as_deref().unwrap_or("mixed");
+            *out.entry(style.to_string()).or_insert(0) += 1;
+        }
+        out
+    }
+
     /// The unit edge from unit `a` to unit `b`, if any.
     pub fn unit_edge(&self, a: usize, b: usize) -> Option<&Edge> {
         self.unit_edges.get(a)?.iter().find(|e| e.to == b)

@@ -465,6 +465,8 @@ pub struct SongMatch {
     pub band: (f64, f64),
     /// Windows the song could use.
     pub offered: usize,
+    /// Of them, how many each style holds (`mixed`: windows across styles).
+    pub offered_per_style: std::collections::BTreeMap<String, usize>,
 }
 
 /// Match one song: the song graph, normalised music, both steps, graph node indices.
@@ -541,6 +543,7 @@ pub fn match_song(
         speeds,
         band: song.band,
         offered: song.nodes.len(),
+        offered_per_style: graph.nodes_per_style(song.nodes.iter().copied()),
     })
 }
 
@@ -637,7 +640,7 @@ mod tests {
                 let edge = |to| Edge {
                     to,
                     natural: false,
-                    ..g.edges[0][0].clone()
+                    ..g.edges[0][0]
                 };
                 let (there, home) = (edge(first), edge(0));
                 g.edges[0].push(there);

@@ -541,12 +541,7 @@ pub async fn delete_clip(
 
 /// Windows in the graph per style (`"mixed"` for windows across styles).
 pub fn nodes_per_style(graph: &MotionGraph) -> BTreeMap<String, usize> {
-    let mut out = BTreeMap::new();
-    for n in &graph.nodes {
-        *out.entry(n.style.clone().unwrap_or_else(|| "mixed".into()))
-            .or_insert(0) += 1;
-    }
-    out
+    graph.nodes_per_style(0..graph.nodes.len())
 }
 
 #[cfg(test)]
