@@ -132,7 +132,7 @@ fn pick_band(graph: &MotionGraph, styled: &[bool], unit_speeds: &[(f64, f64)]) -
 /// style's band are kept, with those of the band [`pick_band`] picks over all styles at
 /// once (the largest style's, which may need double time or any speed), and the largest
 /// strongly connected component of them all is offered, never fewer windows than the
-/// all-styles band alone.
+/// all-styles band alone. Windows of one style (`--style`) are [`pick_band`]'s.
 ///
 /// Why: one band for all styles is the band of the style with most material at the song's
 /// tempo, and a style whose clips are a little faster or slower than that style's had no
@@ -271,12 +271,8 @@ pub fn song_graph(
                 })
         })
         .collect();
-    let pick = if filter.style.is_none() {
-        pick_any(graph, &styled, &unit_speeds)
-    } else {
-        pick_band(graph, &styled, &unit_speeds)
-    };
-    let (band, nodes, adjacency) = pick.ok_or(MatchError::NoPath { segments: 1 })?;
+    let (band, nodes, adjacency) =
+        pick_any(graph, &styled, &unit_speeds).ok_or(MatchError::NoPath { segments: 1 })?;
     // The share of each offered window's accents that will miss the beat: a warp per
     // window, so in parallel (the windows are independent).
     let off_beat: Vec<f64> = match filter.landed {
