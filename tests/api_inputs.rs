@@ -20,6 +20,20 @@ async fn raw(srv: &TestServer, path: &str, content_type: &str, body: Vec<u8>) ->
         .unwrap()
 }
 
+/// The real app, with a client that opens a connection per request: the server closes
+/// the connection of a refused upload whose body it did not read, and a pooled client
+/// may race that close by sending the next request on it (`IncompleteMessage`, seen in
+/// a full test run on the request after a 415).
+async fn spawn_unpooled(config: dancegraph::startup::Config) -> TestServer {
+    let mut srv = spawn_real(config).await;
+    srv.client = reqwest::Client::builder()
+        .pool_max_idle_per_host(0)
+        .timeout(Duration::from_secs(60))
+        .build()
+        .unwrap();
+    srv
+}
+
 /// The server still answers and holds no job from the refused requests. On a connection
 /// of its own: the server closes the connection of a refused upload whose body it did not
 /// read, and a pooled client may race that close by sending on it (`IncompleteMessage`).
@@ -47,7 +61,7 @@ async fn uploads_refused_before_any_job_exists() {
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = config(&seeded_database(dir.path()), 0, 4);
     cfg.max_upload_mb = 1;
-    let srv = spawn_real(cfg).await;
+    let srv = spawn_unpooled(cfg).await;
 
     assert_problem(
         raw(&srv, "/generate", "audio/ogg", vec![]).await,
@@ -182,7 +196,7 @@ async fn uploads_refused_before_any_job_exists() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn unknown_jobs_routes_and_parameters() {
     let dir = tempfile::tempdir().unwrap();
-    let srv = spawn_real(config(&seeded_database(dir.path()), 0, 4)).await;
+    let srv = spawn_unpooled(config(&seeded_database(dir.path()), 0, 4)).await;
     for path in [
         "/jobs/nope",
         "/jobs/00000000-0000-0000-0000-000000000000/result",
@@ -255,7 +269,7 @@ async fn unknown_jobs_routes_and_parameters() {
 async fn library_changes_need_the_token_and_a_bvh() {
     let dir = tempfile::tempdir().unwrap();
     let db = seeded_database(dir.path());
-    let srv = spawn_real(config(&db, 0, 4)).await;
+    let srv = spawn_unpooled(config(&db, 0, 4)).await;
     let bvh = b"HIERARCHY\nROOT hip\n{\n OFFSET 0 0 0\n}\n".to_vec();
     let anon = raw(&srv, "/motions?name=x", "text/plain", bvh.clone()).await;
     let www = anon.headers().get("www-authenticate").cloned();
@@ -311,7 +325,7 @@ async fn library_changes_need_the_token_and_a_bvh() {
     // Without a configured token the routes are disabled.
     let mut cfg = config(&db, 0, 4);
     cfg.admin_token = None;
-    let srv = spawn_real(cfg).await;
+    let srv = spawn_unpooled(cfg).await;
     let resp = srv
         .client
         .delete(srv.url("/motions/1"))
@@ -326,7 +340,7 @@ async fn library_changes_need_the_token_and_a_bvh() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bad_bvh_is_refused_with_its_motion_code_and_the_library_is_unchanged() {
     let dir = tempfile::tempdir().unwrap();
-    let srv = spawn_real(config(&seeded_database(dir.path()), 0, 4)).await;
+    let srv = spawn_unpooled(config(&seeded_database(dir.path()), 0, 4)).await;
     let before: Value = srv
         .client
         .get(srv.url("/graph"))
@@ -374,7 +388,7 @@ async fn bad_bvh_is_refused_with_its_motion_code_and_the_library_is_unchanged() 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn undecodable_silent_and_too_long_music_fail_their_jobs_with_codes() {
     let dir = tempfile::tempdir().unwrap();
-    let srv = spawn_real(config(&seeded_database(dir.path()), 1, 8)).await;
+    let srv = spawn_unpooled(config(&seeded_database(dir.path()), 1, 8)).await;
     // Hostile: an Ogg page header followed by noise; a WAV that claims more data than it has.
     let mut hostile = b"OggS\0\x02".to_vec();
     let mut x: u32 = 12345;
