@@ -359,31 +359,7 @@ fn a_slow_song_is_danced_on_the_beat_with_windows_whose_accents_the_warp_lands()
 fn the_landed_share_predicts_the_beat_alignment_of_the_written_dance() {
     let lib = library();
     let src = lib.source();
-    let mut pairs: Vec<(f64, f64)> = Vec::new();
-    for g in (0..lib.graph.nodes.len()).step_by(8) {
-        let d = lib.graph.nodes[g].duration_s;
-        let beats: Vec<f64> = (0..=16).map(|i| 1.0 + d * i as f64 / 16.0).collect();
-        let share = landing::landed_share(&src, g, d, SpeedLimits::default());
-        let segment = dancegraph::synthesis::DanceSegment {
-            node: g,
-            beats_s: beats.clone(),
-            strengths: vec![1.0; 17],
-        };
-        let dance = dancegraph::synthesis::synthesize(
-            &src,
-            &[segment],
-            beats[16] + 1.0,
-            30.0,
-            &Default::default(),
-        )
-        .unwrap();
-        // The minima the segment shows (the dance holds still before and after it).
-        let (_, minima) = speed_minima(lib, &dance.values, dance.fps, beats[0], beats[16]);
-        if minima.is_empty() {
-            continue;
-        }
-        pairs.push((share, evaluation::bas_aist(&minima, &beats)));
-    }
+    let mut pairs = shares_and_written(&src, 1.0);
     assert!(pairs.len() >= 150, "{} windows measured", pairs.len());
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
     let third = pairs.len() / 3;
@@ -394,6 +370,89 @@ fn the_landed_share_predicts_the_beat_alignment_of_the_written_dance() {
     assert!(
         high > low + 0.25 && r > 0.8,
         "written BAS {low:.3} for the lowest shares, {high:.3} for the highest; r = {r:.3}"
+    );
+}
+
+/// Every 8th window of the bundled graph danced alone at `speed` times its own pace on a
+/// steady beat (written at 30 fps, with blends and foot locking): its landed share and
+/// the AIST++ BAS of the minima the written segment shows (the dance holds still before
+/// and after it).
+fn shares_and_written(src: &dancegraph::synthesis::Source<'_>, speed: f64) -> Vec<(f64, f64)> {
+    let lib = library();
+    let mut pairs = Vec::new();
+    for g in (0..lib.graph.nodes.len()).step_by(8) {
+        let d = lib.graph.nodes[g].duration_s / speed;
+        let beats: Vec<f64> = (0..=16).map(|i| 1.0 + d * i as f64 / 16.0).collect();
+        let share = landing::landed_share(src, g, d, SpeedLimits::default());
+        let segment = dancegraph::synthesis::DanceSegment {
+            node: g,
+            beats_s: beats.clone(),
+            strengths: vec![1.0; 17],
+        };
+        let dance = dancegraph::synthesis::synthesize(
+            src,
+            &[segment],
+            beats[16] + 1.0,
+            30.0,
+            &Default::default(),
+        )
+        .unwrap();
+        let (_, minima) = speed_minima(lib, &dance.values, dance.fps, beats[0], beats[16]);
+        if !minima.is_empty() {
+            pairs.push((share, evaluation::bas_aist(&minima, &beats)));
+        }
+    }
+    pairs
+}
+
+/// [`shares_and_written`] at 0.8x: the mean share, the mean written BAS and their r.
+fn shares_and_written_at_0_8(src: &dancegraph::synthesis::Source<'_>) -> (f64, f64, f64) {
+    let (x, y): (Vec<f64>, Vec<f64>) = shares_and_written(src, 0.8).into_iter().unzip();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let r = dancegraph::matching::correlation::pearson(&x, &y).expect("shares and scores vary");
+    (mean(&x), mean(&y), r)
+}
+
+/// Played slower than its own pace, a clip shows minima that a deeper neighbour hides at
+/// it: synthesis pins, and the landed share counts, the accents a run shows at its speed.
+/// At 0.8x the share then predicts the written BAS without bias, and the dance lands more
+/// than when only the accents of the clip's own pace are pinned and counted (which
+/// overestimates what lands by about 0.06; docs/synthesis.md).
+#[test]
+fn played_slowly_the_dance_pins_and_counts_the_accents_it_shows() {
+    let lib = library();
+    let src = lib.source();
+    let (share, written, r) = shares_and_written_at_0_8(&src);
+    // The accents of each clip's own pace, shown at every speed: the rule before.
+    let own_pace: Vec<Option<Vec<dancegraph::motion::Accent>>> = lib
+        .clips
+        .iter()
+        .map(|c| {
+            Some(
+                c.accents
+                    .iter()
+                    .filter(|a| a.shows_at(1.0, c.fps))
+                    .map(|a| dancegraph::motion::Accent { reach: 1.0, ..*a })
+                    .collect(),
+            )
+        })
+        .collect();
+    let before = dancegraph::synthesis::Source {
+        accents: Some(&own_pace),
+        ..lib.source()
+    };
+    let (share_before, written_before, r_before) = shares_and_written_at_0_8(&before);
+    assert!(
+        (share - written).abs() < 0.03 && r > 0.9,
+        "share {share:.3}, written {written:.3}, r {r:.3}"
+    );
+    assert!(
+        share_before - written_before > (share - written).abs(),
+        "before: share {share_before:.3}, written {written_before:.3}"
+    );
+    assert!(
+        written > written_before && r > r_before,
+        "written {written:.3} against {written_before:.3}, r {r:.3} against {r_before:.3}"
     );
 }
 

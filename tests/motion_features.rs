@@ -344,16 +344,26 @@ fn real_clips_have_steady_plausible_beats_units_and_segments() {
         assert!(a.accents.iter().all(|x| x.frame >= trim as f64
             && x.frame < a.frames as f64
             && (0.0..=1.0).contains(&x.weight)));
-        // Beats moved onto accents land exactly on them.
+        // Beats moved onto accents land exactly on them: on the accents the clip shows
+        // at its own pace (those with a shorter reach show only when it plays slower).
+        let own: Vec<_> = a
+            .accents
+            .iter()
+            .filter(|x| x.shows_at(1.0, a.fps))
+            .collect();
+        assert!(
+            own.len() < a.accents.len(),
+            "{file}: no minimum of a shorter reach"
+        );
         let on_accent = a
             .beat_frames
             .iter()
-            .filter(|b| a.accents.iter().any(|x| x.frame == **b))
+            .filter(|b| own.iter().any(|x| x.frame == **b))
             .count();
         // At least half of them do, or half of the accents where the beats outnumber
         // them (a pulse read at twice the rate of the accents, docs/motion-features.md).
         assert!(
-            on_accent * 2 >= a.beat_frames.len().min(a.accents.len()),
+            on_accent * 2 >= a.beat_frames.len().min(own.len()),
             "{file}: {on_accent} of {} beats on accents",
             a.beat_frames.len()
         );

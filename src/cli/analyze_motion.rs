@@ -28,6 +28,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..AnalysisOptions::default()
     };
     let a = analyze(&clip, &opts).with_context(|| format!("{}", args.file.display()))?;
+    // The accents at the clip's own pace; `a.accents` also holds the minima it shows
+    // only when played slower.
+    let own: Vec<_> = a
+        .accents
+        .iter()
+        .filter(|x| x.shows_at(1.0, a.fps))
+        .collect();
     let segs = crate::motion::analysis::segments(&clip, &a, 16, 4)
         .with_context(|| format!("{}", args.file.display()))?;
     if args.json {
@@ -52,8 +59,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "unit_m": a.unit_m,
             "tempo_bpm": a.tempo_bpm,
             "motion_beats_s": a.motion_beats_s,
-            "accents_s": a.accents.iter().map(|x| x.frame / a.fps).collect::<Vec<_>>(),
-            "accent_weights": a.accents.iter().map(|x| x.weight).collect::<Vec<_>>(),
+            "accents_s": own.iter().map(|x| x.frame / a.fps).collect::<Vec<_>>(),
+            "accent_weights": own.iter().map(|x| x.weight).collect::<Vec<_>>(),
+            // Every stored minimum and how far it is strict, seconds: what the clip shows
+            // played slower than its own pace (docs/motion-features.md, "Accents").
+            "minima_s": a.accents.iter().map(|x| x.frame / a.fps).collect::<Vec<_>>(),
+            "minima_reach_s": a.accents.iter().map(|x| x.reach).collect::<Vec<_>>(),
             "units": a.units.len(),
             "feature_names": feature_names().to_vec(),
             "segments": segments,
@@ -66,11 +77,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             a.frames, a.fps, a.duration_s, a.joints, a.height_m
         );
         println!(
-            "  motion tempo {:.1} BPM, {} motion beats, {} accents, {} units of {} beats, \
-             {} segments of 16 beats",
+            "  motion tempo {:.1} BPM, {} motion beats, {} accents ({} at 0.67x), {} units of {} \
+             beats, {} segments of 16 beats",
             a.tempo_bpm,
             a.motion_beats_s.len(),
-            a.accents.len(),
+            own.len(),
+            a.accents.iter().filter(|x| x.shows_at(0.67, a.fps)).count(),
             a.units.len(),
             opts.beats_per_unit,
             segs.len()

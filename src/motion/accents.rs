@@ -16,6 +16,12 @@ use serde::{Deserialize, Serialize};
 pub const WINDOW_S: f64 = 10.0 / 60.0;
 /// Half width of the local mean the dip is measured against.
 pub const MEAN_WINDOW_S: f64 = 0.25;
+/// The narrowest window a clip's stored accents are found with: what the clip shows
+/// played at a third of its speed ([`Accent::shows_at`]).
+pub const MIN_WINDOW_S: f64 = WINDOW_S / 3.0;
+/// [`Accent::reach`] is counted up to this far (and is this for accents stored without
+/// one: shown at every speed, as before reaches were kept).
+pub const MAX_REACH_S: f64 = 1.0;
 
 /// One accent of a clip.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -24,6 +30,25 @@ pub struct Accent {
     pub frame: f64,
     /// Depth of the dip, `1 − e(min) / mean_local(e)`, clamped to `[0, 1]`.
     pub weight: f64,
+    /// Clip seconds on either side within which every other frame is faster: the widest
+    /// window the minimum is strict in, at most [`MAX_REACH_S`].
+    #[serde(default = "max_reach")]
+    pub reach: f64,
+}
+
+fn max_reach() -> f64 {
+    MAX_REACH_S
+}
+
+impl Accent {
+    /// Whether a viewer sees this accent when its clip plays at `speed` (1 = its own
+    /// pace): the written dance's minima are strict within ±[`WINDOW_S`] of *dance*
+    /// time, which is `speed · WINDOW_S` of the clip. Played slowly, a clip shows minima
+    /// that at its own pace lie in a deeper neighbour's window (93_04 at 0.7×: 16 where
+    /// it has 11); played fast, it hides some. Half a frame of slack for the sampling.
+    pub fn shows_at(&self, speed: f64, fps: f64) -> bool {
+        self.reach + 0.5 / fps >= speed * WINDOW_S
+    }
 }
 
 /// Summed speed of the given points (m/s): entry t is the motion from t−1 to t, entry 0
@@ -57,9 +82,25 @@ pub fn strict_minima(e: &[f64], order: usize) -> Vec<usize> {
         .collect()
 }
 
-/// Accents of a speed envelope sampled at `fps`, ignoring frames before `first`.
+/// Accents of a speed envelope sampled at `fps`, ignoring frames before `first`: the
+/// minima strict within ±[`WINDOW_S`], the clip's accents at its own pace.
 pub fn accents(e: &[f64], fps: f64, first: usize) -> Vec<Accent> {
-    let order = ((WINDOW_S * fps).round() as usize).max(1);
+    accents_within(e, fps, first, WINDOW_S)
+}
+
+/// Frames to the nearest other frame of `e` no faster than `e[i]`, less one (the largest
+/// `order` at which `i` is a strict minimum; the ends do not count), at most `cap`.
+fn reach_frames(e: &[f64], i: usize, cap: usize) -> usize {
+    (1..=cap)
+        .find(|&k| (i >= k && e[i - k] <= e[i]) || (i + k < e.len() && e[i + k] <= e[i]))
+        .map_or(cap, |k| k - 1)
+}
+
+/// The minima strict within ±`window_s` (at least one frame), each with its reach: what
+/// the clip shows at every speed down to `window_s / WINDOW_S` ([`Accent::shows_at`]).
+pub fn accents_within(e: &[f64], fps: f64, first: usize, window_s: f64) -> Vec<Accent> {
+    let order = ((window_s * fps).round() as usize).max(1);
+    let cap = ((MAX_REACH_S * fps).round() as usize).max(order);
     let half = ((MEAN_WINDOW_S * fps).round() as usize).max(1);
     let mut prefix = vec![0.0; e.len() + 1];
     for (i, v) in e.iter().enumerate() {
@@ -88,6 +129,7 @@ pub fn accents(e: &[f64], fps: f64, first: usize) -> Vec<Accent> {
             Accent {
                 frame: i as f64 + shift,
                 weight,
+                reach: reach_frames(e, i, cap) as f64 / fps,
             }
         })
         .collect()
@@ -152,16 +194,48 @@ mod tests {
         assert_eq!(accents(&e, fps, 100).len(), 17);
     }
 
+    /// A clip played slowly shows the minima that a deeper neighbour's window hides at
+    /// its own pace; played fast it hides some: each accent's reach says which.
+    #[test]
+    fn what_a_clip_shows_depends_on_its_speed() {
+        let fps = 60.0;
+        // Deep dips every 0.5 s and a shallow one 12 frames after each, which a deeper
+        // frame 10 frames away keeps from being strict within ±10 (reach 9 frames).
+        let e: Vec<f64> = (0..600)
+            .map(|i| {
+                let ph = (i % 30) as f64;
+                2.0 - 1.5 * (-((ph - 15.0) / 3.0).powi(2)).exp()
+                    - 0.8 * (-((ph - 27.0) / 2.0).powi(2)).exp()
+            })
+            .collect();
+        let all = accents_within(&e, fps, 0, MIN_WINDOW_S);
+        let own = accents(&e, fps, 0);
+        let shown = |speed: f64| all.iter().filter(|a| a.shows_at(speed, fps)).count();
+        // At its own pace the deep dips alone, as `accents` finds them.
+        assert_eq!(own.len(), 20, "{own:?}");
+        assert_eq!(shown(1.0), own.len());
+        // Played at 0.7x the shallow dips are strict minima of the dance too (±10 frames
+        // of dance are ±7 of the clip); at 1.5x the deep ones still show.
+        assert_eq!(shown(0.7), 40);
+        assert_eq!(shown(1.5), 20);
+        let shallow = all.iter().find(|a| (a.frame - 27.0).abs() < 0.5).unwrap();
+        assert!((shallow.reach - 9.0 / fps).abs() < 1e-9, "{shallow:?}");
+        // Every accent `accents` finds reaches at least the window.
+        assert!(own.iter().all(|a| a.reach + 1e-9 >= WINDOW_S));
+    }
+
     #[test]
     fn snapping_moves_beats_onto_near_accents_only() {
         let acc = [
             Accent {
                 frame: 10.4,
                 weight: 1.0,
+                reach: MAX_REACH_S,
             },
             Accent {
                 frame: 33.0,
                 weight: 1.0,
+                reach: MAX_REACH_S,
             },
         ];
         let s = snap_beats(&[10.0, 20.0, 30.0], &acc, 4.0);

@@ -4,7 +4,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::accents::{accents, snap_beats, summed_speed, Accent};
+use super::accents::{accents_within, snap_beats, summed_speed, Accent, MIN_WINDOW_S};
 use super::beats::{speed_envelope, track_accented};
 use super::body::BodyMap;
 use super::features::features_with_map;
@@ -70,7 +70,8 @@ pub struct MotionAnalysis {
     pub motion_beats_s: Vec<f64>,
     /// Motion beats in fractional frames, snapped onto accents where one is near.
     pub beat_frames: Vec<f64>,
-    /// Speed minima of the whole body (`motion::accents`).
+    /// Speed minima of the whole body (`motion::accents`), down to what the clip shows
+    /// played at a third of its speed; each with its reach (`Accent::shows_at`).
     pub accents: Vec<Accent>,
     pub units: Vec<MotionUnit>,
     /// Units left out for a jerk spike (first beat of each).
@@ -144,8 +145,14 @@ pub fn analyze_points(
     let frames = points.len();
     let speed = speed_envelope(points, &body.key_points(), fps);
     let whole_body = summed_speed(points, clip.skeleton.joints.len(), fps);
-    let accents = accents(&whole_body, fps, opts.trim_start);
-    let accent_frames: Vec<f64> = accents.iter().map(|a| a.frame).collect();
+    let accents = accents_within(&whole_body, fps, opts.trim_start, MIN_WINDOW_S);
+    // The beats follow the accents the clip shows at its own pace.
+    let own: Vec<Accent> = accents
+        .iter()
+        .copied()
+        .filter(|a| a.shows_at(1.0, fps))
+        .collect();
+    let accent_frames: Vec<f64> = own.iter().map(|a| a.frame).collect();
     let tracked = track_accented(
         &speed,
         fps,
@@ -156,7 +163,7 @@ pub fn analyze_points(
     )?;
     let beat_frames = snap_beats(
         &tracked.beat_frames,
-        &accents,
+        &own,
         SNAP_TOLERANCE * tracked.period_frames,
     );
 

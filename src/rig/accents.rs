@@ -10,7 +10,9 @@
 
 use super::retarget::retarget;
 use super::{Rig, RigError, Role};
-use crate::motion::accents::{accents, summed_speed, Accent, MEAN_WINDOW_S, WINDOW_S};
+use crate::motion::accents::{
+    accents_within, summed_speed, Accent, MEAN_WINDOW_S, MIN_WINDOW_S, WINDOW_S,
+};
 use crate::motion::{fk, Clip, StoredClip};
 use crate::output::Figure;
 use crate::synthesis::{Dance, WarpReport};
@@ -56,7 +58,7 @@ pub fn clip_accents_on_rig(
         let points = fk::clip_positions_m(&frames, figure.unit_m);
         let e_rig = summed_speed(&points, joints, clip.fps);
         out.extend(
-            accents(&e_rig, clip.fps, 0)
+            accents_within(&e_rig, clip.fps, 0, MIN_WINDOW_S)
                 .into_iter()
                 .map(|a| Accent {
                     frame: a.frame + lo as f64,

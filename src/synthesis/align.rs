@@ -56,6 +56,18 @@ pub struct Stretch<'a> {
     pub fps: f64,
 }
 
+/// The accents of `stretch` that show when it plays over `span_t` seconds of music: at
+/// its mean speed (`Accent::shows_at`; all of them when the span is not positive).
+pub fn shown(stretch: Stretch<'_>, span_t: f64) -> Vec<Accent> {
+    let speed = (stretch.c1 - stretch.c0) / stretch.fps / span_t;
+    stretch
+        .accents
+        .iter()
+        .copied()
+        .filter(|a| !(speed.is_finite() && speed > 0.0) || a.shows_at(speed, stretch.fps))
+        .collect()
+}
+
 /// How well an accent `d` seconds from a beat lands on it: the BAS kernel
 /// `exp(−d² / 2σ²)`.
 pub(super) fn hit(d: f64) -> f64 {
@@ -202,6 +214,16 @@ pub struct Fitted {
 /// pins go, the chains of narrower step bounds ([`NARROWINGS`]) fitted too; the one whose
 /// warp lands the most accent weight on beats ([`landed`]) wins, the first on a tie.
 pub fn fit(grid: BeatGrid<'_>, stretch: Stretch<'_>, limits: SpeedLimits) -> Fitted {
+    // The accents the dance will show: those of the stretch at the speed it plays at.
+    let span_t = match (grid.times.first(), grid.times.last()) {
+        (Some(a), Some(b)) => b - a,
+        _ => 0.0,
+    };
+    let shown = shown(stretch, span_t);
+    let stretch = Stretch {
+        accents: &shown,
+        ..stretch
+    };
     let mut best: Option<(f64, Fitted)> = None;
     let mid = (limits.min * limits.max).sqrt();
     for narrow in NARROWINGS {
@@ -253,11 +275,16 @@ pub fn landed(warp: &Warp, grid: BeatGrid<'_>, stretch: Stretch<'_>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motion::accents::MAX_REACH_S;
 
     fn acc(frames: &[f64]) -> Vec<Accent> {
         frames
             .iter()
-            .map(|&frame| Accent { frame, weight: 1.0 })
+            .map(|&frame| Accent {
+                frame,
+                weight: 1.0,
+                reach: MAX_REACH_S,
+            })
             .collect()
     }
 
@@ -382,6 +409,7 @@ mod tests {
                 accents.push(Accent {
                     frame: f + 8.0 * (uniform() - 0.5),
                     weight: 0.2 + 0.8 * uniform(),
+                    reach: MAX_REACH_S,
                 });
                 f += pulse * (0.6 + 0.8 * uniform());
             }

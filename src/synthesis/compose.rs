@@ -8,7 +8,7 @@
 use glam::DQuat;
 use serde::Serialize;
 
-use super::align::{fit, BeatGrid, Stretch};
+use super::align::{fit, shown, BeatGrid, Stretch};
 use super::pose::{blend_weight, Pose};
 use super::rest::Rest;
 use super::timewarp::{Knot, SpeedLimits, Warp};
@@ -313,7 +313,7 @@ pub(super) fn build_runs(
             fps: clip.fps,
         };
         let fitted = fit(grid, stretch, opts.limits);
-        let accents = accents
+        let accents = shown(stretch, beats[beats.len() - 1] - beats[0])
             .iter()
             .filter(|a| a.frame > c0 && a.frame < c1)
             .count();
