@@ -162,6 +162,20 @@ async fn ingest_builds_a_strongly_connected_graph_of_close_poses() {
     assert!(transitions > 0, "clips of one style must meet somewhere");
 }
 
+/// Mark the library `default` as stored in graph layout `format`: loading it is refused,
+/// opening it (`upgrade_graphs`, as the service does) re-analyses it. Returns it loaded.
+async fn opened_as_layout(pool: &sqlx::SqlitePool, format: i64) -> store::Library {
+    sqlx::query("UPDATE libraries SET graph_format = ?")
+        .bind(format)
+        .execute(pool)
+        .await
+        .unwrap();
+    let err = store::load_library(pool, "default").await.unwrap_err();
+    assert!(err.to_string().contains("older graph layout"), "{err}");
+    assert_eq!(store::upgrade_graphs(pool).await.unwrap(), ["default"]);
+    store::load_library(pool, "default").await.unwrap()
+}
+
 #[tokio::test(flavor = "multi_thread")]
 async fn a_library_stored_without_window_prefixes_is_upgraded_when_opened() {
     let (_dir, pool) = temp_db().await;
@@ -175,14 +189,7 @@ async fn a_library_stored_without_window_prefixes_is_upgraded_when_opened() {
         .execute(&pool)
         .await
         .unwrap();
-    sqlx::query("UPDATE libraries SET graph_format = 2")
-        .execute(&pool)
-        .await
-        .unwrap();
-    let err = store::load_library(&pool, "default").await.unwrap_err();
-    assert!(err.to_string().contains("older graph layout"), "{err}");
-    assert_eq!(store::upgrade_graphs(&pool).await.unwrap(), ["default"]);
-    let upgraded = store::load_library(&pool, "default").await.unwrap();
+    let upgraded = opened_as_layout(&pool, 2).await;
     // The stored frames are analysed as they are (repaired and foot-locked once, at
     // ingest), so the upgraded graph is the one a fresh ingest builds.
     // (The frames are stored as f32, so sub-frame beat times move by up to 1e-3 frames.)
@@ -208,6 +215,49 @@ async fn a_library_stored_without_window_prefixes_is_upgraded_when_opened() {
         }
     }
     assert!(store::upgrade_graphs(&pool).await.unwrap().is_empty());
+}
+
+/// A database from before the accents kept their reach holds each clip's own-pace accents
+/// only; opened, it is re-analysed and gets every minimum with its reach, as a fresh
+/// ingest stores them.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_library_stored_without_accent_reaches_is_upgraded_when_opened() {
+    let (_dir, pool) = temp_db().await;
+    let sources = collect_sources(&bundled(&["93_04", "61_05"])).unwrap();
+    store::ingest(&pool, "default", sources, &GraphParams::default())
+        .await
+        .unwrap();
+    let fresh = store::load_library(&pool, "default").await.unwrap();
+    for c in &fresh.clips {
+        let own: Vec<serde_json::Value> = c
+            .accents
+            .iter()
+            .filter(|a| a.shows_at(1.0, c.fps))
+            .map(|a| serde_json::json!({ "frame": a.frame, "weight": a.weight }))
+            .collect();
+        assert!(own.len() < c.accents.len(), "{}", c.name);
+        sqlx::query("UPDATE clips SET accents_json = ? WHERE id = ?")
+            .bind(serde_json::Value::from(own).to_string())
+            .bind(c.id)
+            .execute(&pool)
+            .await
+            .unwrap();
+    }
+    let upgraded = opened_as_layout(&pool, 3).await;
+    // The stored frames are f32: a minimum's reach can move by a frame where two speeds
+    // were within rounding of each other, and its sub-frame position by a little.
+    for (a, b) in upgraded.clips.iter().zip(&fresh.clips) {
+        assert_eq!(a.accents.len(), b.accents.len(), "{}", a.name);
+        for (x, y) in a.accents.iter().zip(&b.accents) {
+            assert!(
+                (x.frame - y.frame).abs() <= 1e-3 + 1e-5 * y.frame
+                    && (x.reach - y.reach).abs() <= 1.0 / a.fps + 1e-9,
+                "{}: {x:?} against {y:?}",
+                a.name
+            );
+        }
+    }
+    assert_eq!(upgraded.graph.nodes.len(), fresh.graph.nodes.len());
 }
 
 #[tokio::test(flavor = "multi_thread")]

@@ -224,6 +224,17 @@ mod tests {
         assert!(own.iter().all(|a| a.reach + 1e-9 >= WINDOW_S));
     }
 
+    /// Accents stored before reaches were kept (a database ingested earlier) read back
+    /// with the widest reach, so they show at every speed, as they were pinned then.
+    #[test]
+    fn accents_stored_without_a_reach_show_at_every_speed() {
+        let a: Accent = serde_json::from_str(r#"{"frame": 12.5, "weight": 0.7}"#).unwrap();
+        assert_eq!(a.reach, MAX_REACH_S);
+        assert!([0.34, 1.0, 1.5, 5.0].iter().all(|&v| a.shows_at(v, 60.0)));
+        let stored = serde_json::to_string(&a).unwrap();
+        assert_eq!(serde_json::from_str::<Accent>(&stored).unwrap(), a);
+    }
+
     #[test]
     fn snapping_moves_beats_onto_near_accents_only() {
         let acc = [

@@ -12,8 +12,9 @@ use crate::graph::{self, GraphParams, MotionGraph, Node, Unit};
 use crate::motion::Skeleton;
 
 /// Layout of the stored graph: 1 = 16-beat segments as nodes, 2 = units and windows,
-/// 3 = windows with the features of their prefixes.
-pub const GRAPH_FORMAT: i64 = 3;
+/// 3 = windows with the features of their prefixes, 4 = clips' accents with their reach,
+/// down to what a clip shows at a third of its speed (`motion::accents`).
+pub const GRAPH_FORMAT: i64 = 4;
 
 /// Run CPU-heavy work from async code without stalling a multi-threaded runtime.
 pub(crate) fn blocking<T>(f: impl FnOnce() -> T) -> T {
