@@ -30,11 +30,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let a = analyze(&clip, &opts).with_context(|| format!("{}", args.file.display()))?;
     // The accents at the clip's own pace; `a.accents` also holds the minima it shows
     // only when played slower.
-    let own: Vec<_> = a
-        .accents
-        .iter()
-        .filter(|x| x.shows_at(1.0, a.fps))
-        .collect();
+    let own = crate::motion::accents::own_pace(&a.accents, a.fps);
     let segs = crate::motion::analysis::segments(&clip, &a, 16, 4)
         .with_context(|| format!("{}", args.file.display()))?;
     if args.json {

@@ -51,6 +51,16 @@ impl Accent {
     }
 }
 
+/// Of a clip's stored accents, those it shows at its own pace (the others show only when
+/// it is played slower).
+pub fn own_pace(accents: &[Accent], fps: f64) -> Vec<Accent> {
+    accents
+        .iter()
+        .copied()
+        .filter(|a| a.shows_at(1.0, fps))
+        .collect()
+}
+
 /// Summed speed of the given points (m/s): entry t is the motion from t−1 to t, entry 0
 /// copies entry 1.
 pub fn summed_speed(points: &[Vec<DVec3>], count: usize, fps: f64) -> Vec<f64> {

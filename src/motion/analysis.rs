@@ -4,7 +4,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::accents::{accents_within, snap_beats, summed_speed, Accent, MIN_WINDOW_S};
+use super::accents::{accents_within, own_pace, snap_beats, summed_speed, Accent, MIN_WINDOW_S};
 use super::beats::{speed_envelope, track_accented};
 use super::body::BodyMap;
 use super::features::features_with_map;
@@ -147,11 +147,7 @@ pub fn analyze_points(
     let whole_body = summed_speed(points, clip.skeleton.joints.len(), fps);
     let accents = accents_within(&whole_body, fps, opts.trim_start, MIN_WINDOW_S);
     // The beats follow the accents the clip shows at its own pace.
-    let own: Vec<Accent> = accents
-        .iter()
-        .copied()
-        .filter(|a| a.shows_at(1.0, fps))
-        .collect();
+    let own = own_pace(&accents, fps);
     let accent_frames: Vec<f64> = own.iter().map(|a| a.frame).collect();
     let tracked = track_accented(
         &speed,

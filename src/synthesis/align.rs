@@ -56,14 +56,16 @@ pub struct Stretch<'a> {
     pub fps: f64,
 }
 
-/// The accents of `stretch` that show when it plays over `span_t` seconds of music: at
-/// its mean speed (`Accent::shows_at`; all of them when the span is not positive).
-pub fn shown(stretch: Stretch<'_>, span_t: f64) -> Vec<Accent> {
+/// The accents strictly inside `stretch` that show when it plays over `span_t` seconds of
+/// music: at its mean speed (`Accent::shows_at`; all of them when the span is not
+/// positive).
+fn shown(stretch: Stretch<'_>, span_t: f64) -> Vec<Accent> {
     let speed = (stretch.c1 - stretch.c0) / stretch.fps / span_t;
     stretch
         .accents
         .iter()
         .copied()
+        .filter(|a| a.frame > stretch.c0 && a.frame < stretch.c1)
         .filter(|a| !(speed.is_finite() && speed > 0.0) || a.shows_at(speed, stretch.fps))
         .collect()
 }
@@ -201,12 +203,14 @@ pub fn align(grid: BeatGrid<'_>, stretch: Stretch<'_>, limits: SpeedLimits) -> V
 }
 
 /// A stretch's warp: the knots of the chain that survive the C¹ fit, the warp through
-/// them, and how many pins the fit let go.
+/// them, how many pins the fit let go, and the accents it was fitted to (those strictly
+/// inside the stretch that show at the speed it plays at).
 #[derive(Debug, Clone)]
 pub struct Fitted {
     pub warp: Warp,
     pub knots: Vec<Knot>,
     pub released: usize,
+    pub shown: Vec<Accent>,
 }
 
 /// The warp that pins the stretch's accents to the beats of `grid` within `limits`:
@@ -243,6 +247,7 @@ pub fn fit(grid: BeatGrid<'_>, stretch: Stretch<'_>, limits: SpeedLimits) -> Fit
                     warp,
                     knots,
                     released,
+                    shown: Vec::new(),
                 },
             ));
         }
@@ -250,7 +255,9 @@ pub fn fit(grid: BeatGrid<'_>, stretch: Stretch<'_>, limits: SpeedLimits) -> Fit
             break;
         }
     }
-    best.expect("NARROWINGS is not empty").1
+    let mut fitted = best.expect("NARROWINGS is not empty").1;
+    fitted.shown = shown;
+    fitted
 }
 
 /// Accent weight the warp lands on beats: `Σ w_k·(½ + ½·s_i)·exp(−d_k² / 2σ²)` over the

@@ -8,7 +8,7 @@
 use glam::DQuat;
 use serde::Serialize;
 
-use super::align::{fit, shown, BeatGrid, Stretch};
+use super::align::{fit, BeatGrid, Stretch};
 use super::pose::{blend_weight, Pose};
 use super::rest::Rest;
 use super::timewarp::{Knot, SpeedLimits, Warp};
@@ -188,7 +188,8 @@ pub(super) struct Run {
     place: FloorAlignment,
     start_s: f64,
     knots: Vec<Knot>,
-    accents: usize,
+    /// The accents the warp was fitted to (`align::Fitted::shown`).
+    pub(super) accents: Vec<Accent>,
     released_pins: usize,
 }
 
@@ -313,11 +314,7 @@ pub(super) fn build_runs(
             fps: clip.fps,
         };
         let fitted = fit(grid, stretch, opts.limits);
-        let accents = shown(stretch, beats[beats.len() - 1] - beats[0])
-            .iter()
-            .filter(|a| a.frame > c0 && a.frame < c1)
-            .count();
-        let (warp, knots) = (fitted.warp, fitted.knots);
+        let (warp, knots, accents) = (fitted.warp, fitted.knots, fitted.shown);
         let warp = warp.within(0.0, (clip.frame_count - 1) as f64);
         let place = if r == 0 {
             // The dance starts at the floor origin.
@@ -449,7 +446,7 @@ pub fn synthesize(
             .iter()
             .map(|r| r.knots.iter().filter(|k| k.accent).count())
             .sum(),
-        accents: runs.iter().map(|r| r.accents).sum(),
+        accents: runs.iter().map(|r| r.accents.len()).sum(),
         released_pins: runs.iter().map(|r| r.released_pins).sum(),
         held_s: opts.rest.held_s(duration_s),
         source_s: source_seconds(src, &runs, duration_s),

@@ -9,7 +9,7 @@
 //! the grid count and the share the warp lands are uncorrelated (r between −0.3 and +0.3,
 //! clip by clip). So the share is measured on the warp itself, at the song's speed.
 
-use super::align::{hit, nearest, shown, Stretch};
+use super::align::{hit, nearest};
 use super::compose::{build_runs, slots_of, DanceSegment, Source, SynthesisOptions};
 use super::SpeedLimits;
 
@@ -40,22 +40,9 @@ pub fn landed_share(src: &Source<'_>, node: usize, segment_s: f64, limits: Speed
     };
     let beats = &segment[0].beats_s;
     let (mut sum, mut count) = (0.0, 0usize);
+    // The accents each run shows at the speed it plays at, as `fit` pinned them.
     for run in &runs {
-        let first = &src.graph.units[slots[run.slots.start].unit];
-        let last = &src.graph.units[slots[run.slots.end - 1].unit];
-        let (c0, c1) = (first.span().0, last.span().1);
-        // The accents the run shows at the speed it plays at, as `fit` pinned them.
-        let stretch = Stretch {
-            c0,
-            c1,
-            accents: src.accents_of(run.clip),
-            fps: src.clips[run.clip].fps,
-        };
-        let span_t = run.warp.time_at(c1) - run.warp.time_at(c0);
-        for a in shown(stretch, span_t)
-            .iter()
-            .filter(|a| a.frame > c0 && a.frame < c1)
-        {
+        for a in &run.accents {
             sum += hit(nearest(run.warp.time_at(a.frame), beats));
             count += 1;
         }
