@@ -105,7 +105,7 @@ paths:
                   contentMediaType: application/octet-stream
                   minLength: 1
                   description: |
-                    The music (WAV, Ogg, FLAC, MP3, AAC/MP4, AIFF, ...). Also accepted as
+                    The music (WAV, Ogg Vorbis or Opus, FLAC, MP3, AAC/MP4, AIFF, WebM, ...). Also accepted as
                     `music` or `audio`. Bytes that are no known audio container are
                     refused with 422 `not_audio`.
                 strategy: { $ref: "#/components/schemas/Strategy" }

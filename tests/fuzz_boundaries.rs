@@ -123,6 +123,8 @@ fn corrupted_audio_never_panics() {
         ("music/race1_12s.mp3", 25),
         ("music/race1_12s.ogg", 25),
         ("music/race1_12s.flac", 25),
+        ("music/race1_12s.opus", 25),
+        ("music/race1_1s_5.1.opus", 25),
     ] {
         let seed = fixture(name);
         for _ in 0..rounds {

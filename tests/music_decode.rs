@@ -22,13 +22,19 @@ fn decodes_every_listed_format() {
         ("race1_12s.ogg", 44_100, 2, 12.0),
         ("race1_12s_aac.m4a", 44_100, 2, 12.0),
         ("race1_2s_alac.m4a", 22_050, 1, 2.0),
+        ("race1_12s.opus", 48_000, 2, 12.0),
+        ("race1_2s.opus", 48_000, 2, 2.0),
+        ("race1_1s_5.1.opus", 48_000, 6, 1.0),
+        ("race1_2s.webm", 48_000, 2, 2.0),
     ] {
         let d = decoded(name);
         assert_eq!(d.sample_rate, sr, "{name}");
         assert_eq!(d.channels, ch, "{name}");
         let dur = d.samples.len() as f64 / sr as f64;
-        // MP3/AAC add encoder delay and padding.
-        assert!((dur - secs).abs() < 0.1, "{name}: {dur} s");
+        // Gapless: MP3's delay and padding, AAC's priming and Opus's pre-skip are dropped;
+        // symphonia's Matroska reader marks no end padding (up to one 20 ms Opus frame).
+        let tol = if name.ends_with(".webm") { 0.025 } else { 0.01 };
+        assert!((dur - secs).abs() < tol, "{name}: {dur} s");
         assert!(!d.truncated, "{name}");
         let rms = (d.samples.iter().map(|v| (*v as f64).powi(2)).sum::<f64>()
             / d.samples.len() as f64)
@@ -101,6 +107,7 @@ fn garbage_after_a_valid_header_is_an_error_not_a_panic() {
         "race1_12s.mp3",
         "race1_12s.flac",
         "race1_12s_aac.m4a",
+        "race1_12s.opus",
     ] {
         let mut b = read(name);
         let keep = 200.min(b.len());
@@ -127,11 +134,100 @@ fn truncated_file() {
     assert!(d.truncated);
 }
 
+/// Opus, decoded by this service's own symphonia decoder (`music::decode::codecs`), lines
+/// up with the PCM of the same cut: the encoder's pre-skip (312 samples at 48 kHz, 143 at
+/// the analysis rate) is dropped, and the beats come out where the WAV's do.
 #[test]
-fn opus_is_named_as_unsupported() {
-    let e = err(&read("race1_2s.opus"), &Limits::default());
-    assert_eq!(e, MusicError::UnsupportedFormat("Opus".into()));
-    assert!(e.to_string().contains("Opus"));
+fn opus_lines_up_with_the_pcm_of_the_same_clip() {
+    let opus = music::decode_mono(&read("race1_12s.opus"), &Limits::default()).unwrap();
+    let wav = music::decode_mono(&read("race1_12s_s16.wav"), &Limits::default()).unwrap();
+    let n = opus.len().min(wav.len()) - 400;
+    let dot = |lag: usize| -> f64 {
+        let a = &opus[200..200 + n - 200];
+        let b = &wav[lag..lag + n - 200];
+        let ab: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| f64::from(*x) * f64::from(*y))
+            .sum();
+        let aa: f64 = a.iter().map(|x| f64::from(*x).powi(2)).sum();
+        let bb: f64 = b.iter().map(|y| f64::from(*y).powi(2)).sum();
+        ab / (aa * bb).sqrt()
+    };
+    // Lags of -200..=200 samples of the WAV against the Opus.
+    let (lag, r) = (0..=400)
+        .map(|l| (l as i64 - 200, dot(l)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    assert!(
+        lag.abs() <= 1,
+        "the Opus is {lag} samples off the WAV (r {r:.3})"
+    );
+    assert!(r > 0.95, "correlation with the WAV {r:.3}");
+
+    let a = music::analyze_bytes(&read("race1_12s.opus"), &Limits::default()).unwrap();
+    let w = music::analyze_bytes(&read("race1_12s_s16.wav"), &Limits::default()).unwrap();
+    assert!(
+        (a.duration_s - w.duration_s).abs() < 0.05,
+        "{} {}",
+        a.duration_s,
+        w.duration_s
+    );
+    assert!(
+        (a.tempo_bpm / w.tempo_bpm - 1.0).abs() < 0.01,
+        "{} {}",
+        a.tempo_bpm,
+        w.tempo_bpm
+    );
+    assert_eq!(a.beats_s.len(), w.beats_s.len());
+    // A lossy codec may move a beat by one onset frame, as Vorbis and MP3 of this cut do;
+    // a delay left in would move them all.
+    let frame = dancegraph::music::onset::HOP as f64 / f64::from(music::SAMPLE_RATE);
+    let offs: Vec<f64> = a
+        .beats_s
+        .iter()
+        .zip(&w.beats_s)
+        .map(|(x, y)| (x - y).abs())
+        .collect();
+    let same = offs.iter().filter(|&&d| d < 1e-3).count();
+    assert!(
+        offs.iter().all(|&d| d <= frame + 1e-9),
+        "beats apart by {offs:?}"
+    );
+    assert!(
+        same * 10 >= offs.len() * 9,
+        "{same} of {} beats where the WAV's are",
+        offs.len()
+    );
+}
+
+/// An MP3's encoder delay (its LAME tag) and an M4A's AAC priming (its edit list) are
+/// dropped, as players drop them: kept, they put the beats about 25 ms late. The cut's
+/// beats come out where the WAV's do, and so does its length.
+#[test]
+fn mp3_and_aac_keep_their_beats_where_the_pcm_has_them() {
+    let w = music::analyze_bytes(&read("race1_12s_s16.wav"), &Limits::default()).unwrap();
+    for name in ["race1_12s.mp3", "race1_12s_aac.m4a"] {
+        let a = music::analyze_bytes(&read(name), &Limits::default()).unwrap();
+        assert_eq!(a.beats_s.len(), w.beats_s.len(), "{name}");
+        let mean: f64 = a
+            .beats_s
+            .iter()
+            .zip(&w.beats_s)
+            .map(|(x, y)| x - y)
+            .sum::<f64>()
+            / a.beats_s.len() as f64;
+        assert!(
+            mean.abs() < 0.005,
+            "{name}: beats {:.1} ms off on average",
+            mean * 1e3
+        );
+        assert!(
+            (a.duration_s - w.duration_s).abs() < 0.01,
+            "{name}: {} s",
+            a.duration_s
+        );
+    }
 }
 
 #[test]

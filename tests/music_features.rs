@@ -166,6 +166,7 @@ fn features_agree_across_formats() {
         "race1_12s.ogg",
         "race1_12s.mp3",
         "race1_12s_aac.m4a",
+        "race1_12s.opus",
     ];
     let all: Vec<music::MusicAnalysis> = names
         .iter()

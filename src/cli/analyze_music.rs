@@ -6,7 +6,7 @@ use crate::music::{self, Limits};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Audio file (WAV, FLAC, MP3, Ogg Vorbis, AAC/ALAC in MP4); the format is read from its content.
+    /// Audio file (WAV, FLAC, MP3, Ogg Vorbis, Opus in Ogg or WebM, AAC/ALAC in MP4); the format is read from its content.
     pub file: PathBuf,
     /// Print the full analysis as JSON.
     #[arg(long)]

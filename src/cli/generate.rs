@@ -13,7 +13,7 @@ const MAX_MUSIC_BYTES: u64 = 256 * 1024 * 1024;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Music file (WAV, FLAC, MP3, Ogg Vorbis, AAC/ALAC in MP4).
+    /// Music file (WAV, FLAC, MP3, Ogg Vorbis, Opus in Ogg or WebM, AAC/ALAC in MP4).
     pub music: PathBuf,
     /// Where to write the dance.
     #[arg(short, long)]

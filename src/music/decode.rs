@@ -18,7 +18,11 @@ use symphonia::core::sample::Sample;
 
 use super::{Limits, MusicError};
 
+mod mp4;
+mod opus;
 mod split;
+
+pub use opus::codecs;
 
 /// Mono samples at the file's own rate.
 #[derive(Debug, Clone)]
@@ -69,7 +73,7 @@ fn decode_checked(
     }
     let (mut format, track) = open(bytes)?;
     let declared_s = check_header(&track.codec_params, limits)?;
-    let mut decoder = symphonia::default::get_codecs()
+    let mut decoder = codecs()
         .make(&track.codec_params, &DecoderOptions::default())
         .map_err(|e| match e {
             SymError::Unsupported(_) => {
@@ -98,6 +102,11 @@ fn decode_checked(
         &mut mono,
         limits,
     )?;
+    if [codecs::CODEC_TYPE_AAC, codecs::CODEC_TYPE_ALAC].contains(&track.codec_params.codec) {
+        if let Some(edit) = mp4::sound_edit(bytes) {
+            mono.apply(edit);
+        }
+    }
     end.cut_short = ogg_cut_short(bytes);
     finish(mono, declared_s, end)
 }
@@ -134,15 +143,19 @@ fn check_riff_header(bytes: &[u8], limits: &Limits) -> Result<(), MusicError> {
 }
 
 /// Probe the container by its content and pick the first audio track.
+///
+/// Gapless: the reader marks the samples an encoder adds before the first real one (an
+/// MP3's delay in its LAME tag, an Ogg stream's pre-skip) and after the last, and the
+/// decoders drop them, as players and other analysers (ffmpeg, libsndfile) do. Kept, they
+/// would put every beat of an MP3 about 25 ms late against the song as it is played.
 fn open(bytes: &[u8]) -> Result<(Box<dyn FormatReader>, Track), MusicError> {
     let mss = MediaSourceStream::new(Box::new(Cursor::new(bytes.to_vec())), Default::default());
+    let options = FormatOptions {
+        enable_gapless: true,
+        ..FormatOptions::default()
+    };
     let probed = symphonia::default::get_probe()
-        .format(
-            &Hint::new(),
-            mss,
-            &FormatOptions::default(),
-            &MetadataOptions::default(),
-        )
+        .format(&Hint::new(), mss, &options, &MetadataOptions::default())
         .map_err(|_| sniff_unsupported(bytes).unwrap_or(MusicError::NotAudio))?;
     let track = probed
         .format
@@ -332,6 +345,19 @@ impl Mono {
         }
     }
 
+    /// Keep what an MP4 edit plays: drop its skipped samples at the start and what
+    /// follows the samples it keeps (never more than was decoded).
+    fn apply(&mut self, edit: mp4::Edit) {
+        let (rate, len) = (u128::from(self.sample_rate), self.samples.len() as u128);
+        let scale =
+            |n: u64| (u128::from(n) * rate / u128::from(edit.timescale.max(1))).min(len) as usize;
+        let skip = scale(edit.skip);
+        self.samples.drain(..skip);
+        if let Some(keep) = edit.keep.map(scale) {
+            self.samples.truncate(keep);
+        }
+    }
+
     fn push(
         &mut self,
         buf: AudioBufferRef<'_>,
@@ -465,13 +491,10 @@ pub fn ogg_cut_short(bytes: &[u8]) -> bool {
 }
 
 fn codec_name(codec: CodecType) -> String {
-    if codec == codecs::CODEC_TYPE_OPUS {
-        return "Opus".into();
-    }
     if codec == codecs::CODEC_TYPE_SPEEX {
         return "Speex".into();
     }
-    match symphonia::default::get_codecs().get_codec(codec) {
+    match codecs().get_codec(codec) {
         Some(d) => d.long_name.to_string(),
         None => format!("codec {codec}"),
     }
@@ -481,9 +504,7 @@ fn codec_name(codec: CodecType) -> String {
 fn sniff_unsupported(bytes: &[u8]) -> Option<MusicError> {
     let head = &bytes[..bytes.len().min(4096)];
     let has = |pat: &[u8]| head.windows(pat.len()).any(|w| w == pat);
-    let name = if head.starts_with(b"OggS") && has(b"OpusHead") {
-        "Opus"
-    } else if head.starts_with(b"OggS") && has(b"Speex") {
+    let name = if head.starts_with(b"OggS") && has(b"Speex") {
         "Speex"
     } else if head.starts_with(b"MThd") {
         "MIDI"

@@ -100,7 +100,7 @@ fn decode_half(
     until: Option<u64>,
     limits: &Limits,
 ) -> Option<Half> {
-    let mut decoder = symphonia::default::get_codecs()
+    let mut decoder = super::codecs()
         .make(&track.codec_params, &DecoderOptions::default())
         .ok()?;
     if let Some(ts) = seek {
