@@ -625,3 +625,69 @@ fn the_beat_holds_its_phase_through_bars_of_louder_off_beats() {
     );
     assert!(f >= 0.9, "F against the kicks from 20 to 32 s: {f:.2}");
 }
+
+/// A song whose tempo changes: 30 s at 140 BPM (Nexuiz) then 30 s at 125 (Extreme Tux
+/// Racer), joined end to end. The song's tempo reads the longer-lasting pulse, and the
+/// stretch at the other tempo is a section (`tempo::sections`) tracked at its own period;
+/// without it, the first pass holds that stretch to the song's period and its beats slide
+/// across the bar. Each half's beats are compared with those the half gets alone.
+#[test]
+fn a_change_of_tempo_is_tracked_on_both_sides() {
+    let part = |path: std::path::PathBuf| {
+        music::decode_mono(&std::fs::read(path).unwrap(), &Limits::default()).unwrap()
+    };
+    let a = part(fixture("brokenlight_30s.ogg"));
+    let b = part(fixture("../race1-jt_0-30s.ogg"));
+    let sr = f64::from(music::SAMPLE_RATE);
+    let split = a.len() as f64 / sr;
+    let joined: Vec<f32> = a.iter().chain(&b).copied().collect();
+    let alone = |y: &[f32], offset: f64| -> Vec<f64> {
+        let bt = music::track_beats(y);
+        bt.beat_frames
+            .iter()
+            .map(|&f| f as f64 / music::onset_frame_rate() + offset)
+            .collect()
+    };
+    let (ra, rb) = (alone(&a, 0.0), alone(&b, split));
+    let bt = music::track_beats(&joined);
+    let fr = music::onset_frame_rate();
+    let secs = |frames: &[usize]| -> Vec<f64> { frames.iter().map(|&f| f as f64 / fr).collect() };
+    let halves = |beats: &[f64]| -> (f64, f64) {
+        let first: Vec<f64> = beats.iter().copied().filter(|&t| t < split).collect();
+        let second: Vec<f64> = beats.iter().copied().filter(|&t| t >= split).collect();
+        (f_measure(&first, &ra), f_measure(&second, &rb))
+    };
+    let sections = music::tempo::sections(&bt.onset, fr, bt.tempo_bpm);
+    assert_eq!(sections.len(), 1, "{sections:?} at {} BPM", bt.tempo_bpm);
+    let (f1, f2) = halves(&secs(&bt.beat_frames));
+    assert!(
+        f1 > 0.9 && f2 > 0.9,
+        "F {f1:.2} / {f2:.2} at {} BPM",
+        bt.tempo_bpm
+    );
+    // One period for the whole song, as before sections.
+    let held = music::beats::track(&bt.beat_envelope, bt.tempo_bpm, fr);
+    let (h1, h2) = halves(&secs(&held));
+    assert!(h1.min(h2) < 0.6, "held to one period: F {h1:.2} / {h2:.2}");
+}
+
+/// A steady song has no section, so it is tracked exactly as with one period.
+#[test]
+fn a_steady_song_has_no_section() {
+    for name in [
+        "chaos-fog_30s.ogg",
+        "domina_30s.ogg",
+        "mirror_30s.ogg",
+        "laboratory_30s.ogg",
+    ] {
+        let y = music::decode_mono(&read(name), &Limits::default()).unwrap();
+        let bt = music::track_beats(&y);
+        let fr = music::onset_frame_rate();
+        let sections = music::tempo::sections(&bt.onset, fr, bt.tempo_bpm);
+        assert!(sections.is_empty(), "{name}: {sections:?}");
+        assert_eq!(
+            bt.beat_frames,
+            music::beats::track(&bt.beat_envelope, bt.tempo_bpm, fr)
+        );
+    }
+}

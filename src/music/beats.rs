@@ -27,13 +27,30 @@ pub fn period_frames(bpm: f64, frame_rate: f64) -> f64 {
 /// longer slides onto off-beats that are louder for a few bars (docs/music-analysis.md,
 /// "The beat's phase: held through louder off-beats").
 pub fn track(onset: &[f32], bpm: f64, frame_rate: f64) -> Vec<usize> {
+    track_sections(onset, bpm, frame_rate, &[])
+}
+
+/// [`track`] where stretches of the song are at another tempo (`tempo::sections`): the
+/// first pass holds each interval near the period at its frame, the section's inside a
+/// section and the song's elsewhere.
+pub fn track_sections(
+    onset: &[f32],
+    bpm: f64,
+    frame_rate: f64,
+    sections: &[super::tempo::Section],
+) -> Vec<usize> {
     let n = onset.len();
     if n < 3 || bpm <= 0.0 {
         return Vec::new();
     }
     let period = period_frames(bpm, frame_rate);
     let local = local_score(onset, period);
-    let first = best_path(&local, &vec![period; n], TIGHTNESS);
+    let mut periods = vec![period; n];
+    for s in sections {
+        let p = period_frames(s.bpm, frame_rate);
+        periods[s.start.min(n)..s.end.min(n)].fill(p);
+    }
+    let first = best_path(&local, &periods, TIGHTNESS);
     if first.len() < 2 * LOCAL_INTERVALS + 2 {
         return trim(&local, first);
     }

@@ -286,7 +286,8 @@ pub fn track_beats(y: &[f32]) -> BeatTrack {
     let period = beats::period_frames(est.bpm.max(1e-9), fr).round() as usize;
     let beat_envelope = beat_envelope(&env.median, &env.low, period);
     let beat_frames = if env.median.iter().any(|&v| v > 0.0) {
-        beats::track(&beat_envelope, est.bpm, fr)
+        let sections = tempo::sections(&env.median, fr, est.bpm);
+        beats::track_sections(&beat_envelope, est.bpm, fr, &sections)
     } else {
         Vec::new()
     };

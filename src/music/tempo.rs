@@ -20,6 +20,26 @@ pub struct TempoEstimate {
 }
 
 pub fn estimate(onset: &[f32], frame_rate: f64) -> TempoEstimate {
+    let none = TempoEstimate {
+        bpm: 0.0,
+        strength: 0.0,
+    };
+    let Some((tg, overlap)) = tempogram(onset, frame_rate, STEP) else {
+        return none;
+    };
+    match best_peak(&tg, &overlap, frame_rate) {
+        Some(peak) => TempoEstimate {
+            bpm: 60.0 * frame_rate / peak.lag,
+            strength: peak.height,
+        },
+        None => none,
+    }
+}
+
+/// The mean autocorrelation tempogram of `onset` over windows `step` frames apart (lags 0
+/// to the window's length, each window normalised to its peak) and the analysis window's
+/// overlap at each lag; `None` when no window fits.
+fn tempogram(onset: &[f32], frame_rate: f64, step: usize) -> Option<(Vec<f64>, Vec<f64>)> {
     let win = (AC_SIZE_S * frame_rate).floor() as usize;
     let n = onset.len();
     let half = win / 2;
@@ -61,26 +81,116 @@ pub fn estimate(onset: &[f32], frame_rate: f64) -> TempoEstimate {
             }
         }
         count += 1;
-        t += STEP;
+        t += step.max(1);
     }
     if count == 0 {
-        return TempoEstimate {
-            bpm: 0.0,
-            strength: 0.0,
-        };
+        return None;
     }
     let tg: Vec<f64> = acc.iter().map(|a| a / count as f64).collect();
-    let overlap = window_overlap(&window);
-    match best_peak(&tg, &overlap, frame_rate) {
-        Some(peak) => TempoEstimate {
-            bpm: 60.0 * frame_rate / peak.lag,
-            strength: peak.height,
-        },
-        None => TempoEstimate {
-            bpm: 0.0,
-            strength: 0.0,
-        },
+    Some((tg, window_overlap(&window)))
+}
+
+/// Seconds of music each local tempo is read from, and between their starts.
+const SECTION_WINDOW_S: f64 = 16.0;
+const SECTION_HOP_S: f64 = 4.0;
+/// A local tempo is another tempo when, brought to the song's octave, it differs from
+/// the song's by more than this factor ...
+const SECTION_MIN_RATIO: f64 = 1.08;
+/// ... and its tempogram peak is this many times the tempogram at the song's period
+/// there (at its half, single or double lag): the song's period has gone from the music,
+/// not merely lost to a syncopation.
+const SECTION_DOMINANCE: f64 = 1.5;
+/// Consecutive windows that must agree (within 4 %) on the other tempo: 24 s of music.
+const SECTION_MIN_WINDOWS: usize = 3;
+const SECTION_AGREEMENT: f64 = 1.04;
+/// The local tempograms average every 16th window (0.37 s apart), not every 4th as the
+/// song's: 40 windows read a 16 s stretch's tempo as well, at a quarter of the cost.
+const SECTION_STEP: usize = 16;
+
+/// A stretch of the song played at another tempo than the song's: onset frames
+/// `start..end` and its tempo, brought to within half an octave of the song's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Section {
+    pub start: usize,
+    pub end: usize,
+    pub bpm: f64,
+}
+
+/// The stretches of a song whose tempo is not the song's `bpm` (docs/music-analysis.md,
+/// "Tempo: sections"). Every 4 s the tempo of the next 16 s is estimated as the song's
+/// is; a window reads another tempo when that tempo, brought to the song's octave, is
+/// more than 8 % off and its peak is 1.5 times the tempogram at the song's period. Three
+/// windows in a row that agree within 4 % make a section, from a hop before the first
+/// one's centre to a hop after the last one's (to the song's ends where they reach
+/// them). A steady song has none, and is tracked exactly as before.
+pub fn sections(onset: &[f32], frame_rate: f64, bpm: f64) -> Vec<Section> {
+    let win = (SECTION_WINDOW_S * frame_rate) as usize;
+    let hop = (SECTION_HOP_S * frame_rate) as usize;
+    let n = onset.len();
+    if bpm <= 0.0 || hop == 0 || n < win + SECTION_MIN_WINDOWS * hop {
+        return Vec::new();
     }
+    let song_lag = 60.0 * frame_rate / bpm;
+    let starts: Vec<usize> = (0..=n - win).step_by(hop).collect();
+    // Per window: the other tempo it reads, if it reads one.
+    let other: Vec<Option<f64>> = starts
+        .iter()
+        .map(|&s| {
+            let (tg, overlap) = tempogram(&onset[s..s + win], frame_rate, SECTION_STEP)?;
+            let peak = best_peak(&tg, &overlap, frame_rate)?;
+            let local = 60.0 * frame_rate / peak.lag;
+            let folded = local * 2f64.powf((bpm / local).log2().round());
+            let at = |lag: f64| {
+                let i = lag.floor() as usize;
+                let f = lag - i as f64;
+                (i + 1 < tg.len()).then(|| (1.0 - f) * tg[i] + f * tg[i + 1])
+            };
+            let song_height = [0.5, 1.0, 2.0]
+                .iter()
+                .filter_map(|m| at(m * song_lag))
+                .fold(0.0, f64::max);
+            let off = (folded / bpm).ln().abs() > SECTION_MIN_RATIO.ln();
+            (off && peak.height > SECTION_DOMINANCE * song_height.max(0.0)).then_some(folded)
+        })
+        .collect();
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < other.len() {
+        let Some(first) = other[k] else {
+            k += 1;
+            continue;
+        };
+        let mut run = vec![first];
+        let mut j = k + 1;
+        while let Some(Some(b)) = other.get(j) {
+            if (b / first).ln().abs() > SECTION_AGREEMENT.ln() {
+                break;
+            }
+            run.push(*b);
+            j += 1;
+        }
+        if run.len() >= SECTION_MIN_WINDOWS {
+            run.sort_by(f64::total_cmp);
+            let centre = |i: usize| starts[i] + win / 2;
+            let start = if k == 0 {
+                0
+            } else {
+                centre(k).saturating_sub(hop)
+            };
+            let end = if j == other.len() {
+                n
+            } else {
+                (centre(j - 1) + hop).min(n)
+            };
+            out.push(Section {
+                start,
+                end,
+                bpm: run[run.len() / 2],
+            });
+        }
+        k = j;
+    }
+    out
 }
 
 /// A tempogram peak: its lag in frames (fractional) and its height.
