@@ -78,8 +78,10 @@ paths:
       summary: Queue a dance generation for a music file
       description: |
         Either `multipart/form-data` with the music in a `file` part and the
-        options as fields, or the raw audio as the body (`audio/*` or
-        `application/octet-stream`) with the options in the query string.
+        options as fields, or the raw audio as the body (`audio/*`,
+        `application/octet-stream`, or a video container as browsers label
+        one: a music video's sound track is danced) with the options in the
+        query string.
         Uploads that are no known audio container are refused at once
         (`not_audio`); problems found while decoding (truncated or hostile
         files, silence, too long, no beat) fail the job with that code.
@@ -116,6 +118,16 @@ paths:
                 rig: { type: integer, description: "Id of a rig (`GET /rigs`) to put the dance on." }
           audio/*:
             schema: { type: string, contentMediaType: audio/*, minLength: 1 }
+          video/webm:
+            schema: { type: string, contentMediaType: video/webm, minLength: 1 }
+          video/mp4:
+            schema: { type: string, contentMediaType: video/mp4, minLength: 1 }
+          video/ogg:
+            schema: { type: string, contentMediaType: video/ogg, minLength: 1 }
+          video/x-matroska:
+            schema: { type: string, contentMediaType: video/x-matroska, minLength: 1 }
+          video/quicktime:
+            schema: { type: string, contentMediaType: video/quicktime, minLength: 1 }
           application/octet-stream:
             schema: { type: string, contentMediaType: application/octet-stream, minLength: 1 }
       responses:
@@ -264,8 +276,9 @@ paths:
       operationId: getJobAudio
       summary: The job's uploaded music, byte for byte
       description: |
-        The bytes as uploaded, with the upload's `audio/*` content type
-        (`application/octet-stream` when it named none). A single byte range
+        The bytes as uploaded, with the upload's content type (`audio/*`, or
+        the video container's type it came as; `application/octet-stream` when
+        it named none). A single byte range
         answers `206` with `Content-Range`, so a player can seek; several
         ranges get the whole file (`200`); a range outside the file is `416`
         with `Content-Range: bytes */<length>`.
@@ -282,6 +295,8 @@ paths:
           content:
             audio/*:
               schema: { type: string, contentMediaType: audio/* }
+            video/*:
+              schema: { type: string, contentMediaType: video/* }
             application/octet-stream:
               schema: { type: string, contentMediaType: application/octet-stream }
         "206":
@@ -293,6 +308,8 @@ paths:
           content:
             audio/*:
               schema: { type: string, contentMediaType: audio/* }
+            video/*:
+              schema: { type: string, contentMediaType: video/* }
             application/octet-stream:
               schema: { type: string, contentMediaType: application/octet-stream }
         "404": { $ref: "#/components/responses/Problem" }

@@ -115,13 +115,31 @@ pub struct Upload {
     pub rig: Option<String>,
 }
 
+/// Media types an upload of music may carry: `audio/*`, bytes of no stated type, and the
+/// video containers whose sound track the decoder reads (browsers label a `.webm`,
+/// `.mp4` or `.ogv` file by its container, as video, whatever it holds; a music video's
+/// sound is danced). What the bytes are is then sniffed, whatever the label says.
+fn is_audio_media_type(mime: &str) -> bool {
+    const VIDEO_CONTAINERS: [&str; 5] = [
+        "video/ogg",
+        "video/webm",
+        "video/mp4",
+        "video/x-matroska",
+        "video/quicktime",
+    ];
+    let base = mime.split(';').next().unwrap_or("").trim();
+    base.starts_with("audio/")
+        || base == "application/octet-stream"
+        || VIDEO_CONTAINERS.contains(&base)
+}
+
 /// Everything `POST /generate` checks before a job exists: the content type,
 /// the multipart structure or raw body, the options, the size and the container.
 pub async fn read_upload(req: Request, max: usize) -> Result<Upload, ApiError> {
     let mime = super::media_type(req.headers());
     let (music, content_type, pairs) = if mime == "multipart/form-data" {
         read_multipart(req, max).await?
-    } else if mime.starts_with("audio/") || mime == "application/octet-stream" {
+    } else if is_audio_media_type(&mime) {
         let pairs = super::query_pairs(req.uri())?;
         let body = read_body(req, max).await?;
         (body, Some(mime.clone()), pairs)
@@ -129,7 +147,7 @@ pub async fn read_upload(req: Request, max: usize) -> Result<Upload, ApiError> {
         return Err(ApiError::new(
             ErrorCode::UnsupportedMediaType,
             format!(
-                "send multipart/form-data with a `file` part, or the raw audio with an audio/* content type (got `{}`)",
+                "send multipart/form-data with a `file` part, or the raw audio with an audio/* (or video/webm, video/mp4, video/ogg) content type (got `{}`)",
                 if mime.is_empty() { "none" } else { &mime }
             ),
         ));
@@ -195,12 +213,9 @@ async fn read_multipart(
             "file" | "music" | "audio" => {
                 let ct = field.content_type().map(|s| s.to_ascii_lowercase());
                 if let Some(ct) = &ct {
-                    if !(ct.starts_with("audio/")
-                        || ct == "application/octet-stream"
-                        || ct.starts_with("video/ogg"))
-                    {
+                    if !is_audio_media_type(ct) {
                         return Err(ApiError::new(ErrorCode::UnsupportedMediaType,
-                            format!("the `{name}` part must be audio/* or application/octet-stream (got `{ct}`)"),
+                            format!("the `{name}` part must be audio/*, a video container (video/webm, video/mp4, video/ogg) or application/octet-stream (got `{ct}`)"),
                         ));
                     }
                 }
@@ -374,6 +389,29 @@ mod tests {
             parse_options(&pairs(&[("speed", "2")])).unwrap_err().code,
             "unknown_option"
         );
+    }
+
+    #[test]
+    fn audio_and_video_containers_are_music_uploads() {
+        for ok in [
+            "audio/ogg",
+            "audio/webm; codecs=opus",
+            "application/octet-stream",
+            "video/webm;codecs=vp8,opus",
+            "video/mp4",
+            "video/ogg",
+        ] {
+            assert!(is_audio_media_type(ok), "{ok}");
+        }
+        for no in [
+            "video/avi",
+            "text/plain",
+            "image/png",
+            "application/json",
+            "",
+        ] {
+            assert!(!is_audio_media_type(no), "{no}");
+        }
     }
 
     #[test]
