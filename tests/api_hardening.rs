@@ -704,48 +704,27 @@ async fn a_music_video_is_danced_from_its_sound_track() {
     let dir = tempfile::tempdir().unwrap();
     let srv = spawn_real(config(&seeded_database(dir.path()), 1, 4)).await;
     let video = std::fs::read(music_common::fixture("race1_8s_video.webm")).unwrap();
-    let raw = srv
-        .client
-        .post(srv.url("/generate"))
-        .header("content-type", "video/webm")
-        .body(video.clone())
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(raw.status(), 202, "{:?}", raw.text().await);
-    let raw_id = raw.json::<Value>().await.unwrap()["job_id"]
-        .as_str()
-        .unwrap()
-        .to_string();
-    let part = reqwest::multipart::Part::bytes(video.clone())
-        .file_name("clip.webm")
-        .mime_str("video/webm")
-        .unwrap();
-    let form = reqwest::multipart::Form::new().part("file", part);
+    let raw_body = |mime: &'static str| {
+        srv.client
+            .post(srv.url("/generate"))
+            .header("content-type", mime)
+            .body(video.clone())
+            .send()
+    };
+    let raw = raw_body("video/webm").await.unwrap();
     let multi = srv
-        .client
-        .post(srv.url("/generate"))
-        .multipart(form)
-        .send()
-        .await
-        .unwrap();
-    assert_eq!(multi.status(), 202, "{:?}", multi.text().await);
-    let multi_id = multi.json::<Value>().await.unwrap()["job_id"]
-        .as_str()
-        .unwrap()
-        .to_string();
-    for id in [raw_id, multi_id] {
+        .post_file(video.clone(), "clip.webm", "video/webm", &[])
+        .await;
+    for resp in [raw, multi] {
+        assert_eq!(resp.status(), 202);
+        let id = resp.json::<Value>().await.unwrap()["job_id"]
+            .as_str()
+            .unwrap()
+            .to_string();
         let job = srv.wait_finished(&id, GEN).await;
         assert_eq!(job["state"], "succeeded", "{job}");
     }
-    let avi = srv
-        .client
-        .post(srv.url("/generate"))
-        .header("content-type", "video/x-msvideo")
-        .body(video)
-        .send()
-        .await
-        .unwrap();
+    let avi = raw_body("video/x-msvideo").await.unwrap();
     assert_problem(avi, 415, "unsupported_media_type").await;
     srv.stop().await;
 }

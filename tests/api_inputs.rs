@@ -127,17 +127,9 @@ async fn uploads_refused_before_any_job_exists() {
         .unwrap();
     assert_problem(resp, 400, "missing_file").await;
     assert_problem(srv.post_music(vec![], &[]).await, 400, "empty_upload").await;
-    let part = reqwest::multipart::Part::bytes(b"<html>".to_vec())
-        .file_name("x.html")
-        .mime_str("text/html")
-        .unwrap();
     let resp = srv
-        .client
-        .post(srv.url("/generate"))
-        .multipart(reqwest::multipart::Form::new().part("file", part))
-        .send()
-        .await
-        .unwrap();
+        .post_file(b"<html>".to_vec(), "x.html", "text/html", &[])
+        .await;
     assert_problem(resp, 415, "unsupported_media_type").await;
     let resp = srv
         .client

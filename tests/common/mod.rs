@@ -145,11 +145,22 @@ impl TestServer {
     }
 
     pub async fn post_music(&self, music: Vec<u8>, fields: &[(&str, &str)]) -> reqwest::Response {
+        self.post_file(music, "song.ogg", "audio/ogg", fields).await
+    }
+
+    /// `POST /generate` with `bytes` as the multipart `file` part, named and typed.
+    pub async fn post_file(
+        &self,
+        bytes: Vec<u8>,
+        name: &str,
+        mime: &str,
+        fields: &[(&str, &str)],
+    ) -> reqwest::Response {
         let mut form = reqwest::multipart::Form::new().part(
             "file",
-            reqwest::multipart::Part::bytes(music)
-                .file_name("song.ogg")
-                .mime_str("audio/ogg")
+            reqwest::multipart::Part::bytes(bytes)
+                .file_name(name.to_string())
+                .mime_str(mime)
                 .expect("mime"),
         );
         for (k, v) in fields {
