@@ -237,6 +237,7 @@ fn example_pair_from_a_music_analysis() {
         sounding_s: None,
         pauses_s: Vec::new(),
         pulse_strength: None,
+        tempo_sections: Vec::new(),
         feature_names: (0..30).map(|i| format!("f{i}")).collect(),
         segments: (0..3).map(seg).collect(),
     };

@@ -627,8 +627,8 @@ fn the_beat_holds_its_phase_through_bars_of_louder_off_beats() {
 }
 
 /// A song whose tempo changes: 30 s at 140 BPM (Nexuiz) then 30 s at 125 (Extreme Tux
-/// Racer), joined end to end. The song's tempo reads the longer-lasting pulse, and the
-/// stretch at the other tempo is a section (`tempo::sections`) tracked at its own period;
+/// Racer), joined end to end. The song's tempo reads one of them, and the stretch at the
+/// other tempo is a section (`tempo::sections`) tracked at its own period;
 /// without it, the first pass holds that stretch to the song's period and its beats slide
 /// across the bar. Each half's beats are compared with those the half gets alone.
 #[test]
@@ -659,6 +659,28 @@ fn a_change_of_tempo_is_tracked_on_both_sides() {
     };
     let sections = music::tempo::sections(&bt.onset, fr, bt.tempo_bpm);
     assert_eq!(sections.len(), 1, "{sections:?} at {} BPM", bt.tempo_bpm);
+    // The analysis reports it. The song's tempo is the second half's (125 BPM: the first
+    // half's onsets pulse at it too); the section is the first half, at the tempo that
+    // half has alone.
+    let analysis = music::analyze_samples(&joined).unwrap();
+    let (ta, tb) = (
+        music::track_beats(&a).tempo_bpm,
+        music::track_beats(&b).tempo_bpm,
+    );
+    assert!(
+        (analysis.tempo_bpm / tb - 1.0).abs() < 0.03,
+        "{} against {tb}",
+        analysis.tempo_bpm
+    );
+    let [s] = analysis.tempo_sections[..] else {
+        panic!("{:?}", analysis.tempo_sections)
+    };
+    assert_eq!(s.start_s, 0.0, "{s:?}");
+    assert!((s.end_s - split).abs() < 8.0, "{s:?}: split at {split} s");
+    assert!(
+        (s.bpm / ta - 1.0).abs() < 0.03,
+        "{s:?} against {ta} BPM alone"
+    );
     let (f1, f2) = halves(&secs(&bt.beat_frames));
     assert!(
         f1 > 0.9 && f2 > 0.9,
@@ -685,6 +707,10 @@ fn a_steady_song_has_no_section() {
         let fr = music::onset_frame_rate();
         let sections = music::tempo::sections(&bt.onset, fr, bt.tempo_bpm);
         assert!(sections.is_empty(), "{name}: {sections:?}");
+        assert!(music::analyze_samples(&y)
+            .unwrap()
+            .tempo_sections
+            .is_empty());
         assert_eq!(
             bt.beat_frames,
             music::beats::track(&bt.beat_envelope, bt.tempo_bpm, fr)

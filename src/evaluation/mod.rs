@@ -348,6 +348,7 @@ mod energy_tests {
             sounding_s: None,
             pauses_s: Vec::new(),
             pulse_strength: None,
+            tempo_sections: Vec::new(),
             feature_names: Vec::new(),
             segments,
         }

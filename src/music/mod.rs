@@ -80,8 +80,22 @@ pub struct MusicAnalysis {
     /// stored before it was kept.
     #[serde(default)]
     pub pulse_strength: Option<f64>,
+    /// Stretches of the song at another tempo than `tempo_bpm`, where the beats follow
+    /// theirs (`tempo::sections`); empty for a steady song, and in analyses stored before
+    /// they were found.
+    #[serde(default)]
+    pub tempo_sections: Vec<TempoSection>,
     pub feature_names: Vec<String>,
     pub segments: Vec<MusicSegment>,
+}
+
+/// A stretch of the song at another tempo (seconds, and its tempo in BPM, brought to
+/// within half an octave of the song's).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TempoSection {
+    pub start_s: f64,
+    pub end_s: f64,
+    pub bpm: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -226,6 +240,8 @@ pub struct BeatTrack {
     /// Mean normalised autocorrelation at the tempo lag.
     pub pulse_strength: f64,
     pub beat_frames: Vec<usize>,
+    /// The stretches tracked at their own tempo.
+    pub sections: Vec<tempo::Section>,
 }
 
 /// How much the low-band flux counts against the median flux in [`beat_envelope`], each
@@ -285,11 +301,12 @@ pub fn track_beats(y: &[f32]) -> BeatTrack {
     let est = tempo::estimate(&env.median, fr);
     let period = beats::period_frames(est.bpm.max(1e-9), fr).round() as usize;
     let beat_envelope = beat_envelope(&env.median, &env.low, period);
-    let beat_frames = if env.median.iter().any(|&v| v > 0.0) {
+    let (beat_frames, sections) = if env.median.iter().any(|&v| v > 0.0) {
         let sections = tempo::sections(&env.median, fr, est.bpm);
-        beats::track_sections(&beat_envelope, est.bpm, fr, &sections)
+        let beats = beats::track_sections(&beat_envelope, est.bpm, fr, &sections);
+        (beats, sections)
     } else {
-        Vec::new()
+        (Vec::new(), Vec::new())
     };
     BeatTrack {
         onset: env.median,
@@ -297,6 +314,7 @@ pub fn track_beats(y: &[f32]) -> BeatTrack {
         tempo_bpm: est.bpm,
         pulse_strength: est.strength,
         beat_frames,
+        sections,
     }
 }
 
@@ -401,6 +419,15 @@ pub fn analyze_samples(y: &[f32]) -> Result<MusicAnalysis, MusicError> {
             .collect(),
         beats_s,
         pulse_strength: Some(bt.pulse_strength),
+        tempo_sections: bt
+            .sections
+            .iter()
+            .map(|x| TempoSection {
+                start_s: (x.start as f64 / fr).min(duration_s),
+                end_s: (x.end as f64 / fr).min(duration_s),
+                bpm: x.bpm,
+            })
+            .collect(),
         feature_names: feature_names().iter().map(|s| s.to_string()).collect(),
         segments,
     })
