@@ -134,7 +134,7 @@ fn truncated_file() {
     assert!(d.truncated);
 }
 
-/// Opus, decoded by this service's own symphonia decoder (`music::decode::codecs`), lines
+/// Opus, decoded by this service's own symphonia decoder (`music/decode/opus.rs`), lines
 /// up with the PCM of the same cut: the encoder's pre-skip (312 samples at 48 kHz, 143 at
 /// the analysis rate) is dropped, and the beats come out where the WAV's do.
 #[test]

@@ -22,7 +22,7 @@ mod mp4;
 mod opus;
 mod split;
 
-pub use opus::codecs;
+use opus::codecs;
 
 /// Mono samples at the file's own rate.
 #[derive(Debug, Clone)]

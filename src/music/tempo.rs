@@ -24,10 +24,11 @@ pub fn estimate(onset: &[f32], frame_rate: f64) -> TempoEstimate {
         bpm: 0.0,
         strength: 0.0,
     };
-    let Some((tg, overlap)) = tempogram(onset, frame_rate, STEP) else {
+    let tempogram = Tempogram::new(frame_rate);
+    let Some(tg) = tempogram.of(onset, STEP) else {
         return none;
     };
-    match best_peak(&tg, &overlap, frame_rate) {
+    match best_peak(&tg, &tempogram.overlap, frame_rate) {
         Some(peak) => TempoEstimate {
             bpm: 60.0 * frame_rate / peak.lag,
             strength: peak.height,
@@ -36,58 +37,84 @@ pub fn estimate(onset: &[f32], frame_rate: f64) -> TempoEstimate {
     }
 }
 
-/// The mean autocorrelation tempogram of `onset` over windows `step` frames apart (lags 0
-/// to the window's length, each window normalised to its peak) and the analysis window's
-/// overlap at each lag; `None` when no window fits.
-fn tempogram(onset: &[f32], frame_rate: f64, step: usize) -> Option<(Vec<f64>, Vec<f64>)> {
-    let win = (AC_SIZE_S * frame_rate).floor() as usize;
-    let n = onset.len();
-    let half = win / 2;
-    // Linear ramp from 0 at both ends, as librosa pads the envelope.
-    let padded: Vec<f32> = {
-        let mut p = Vec::with_capacity(n + 2 * half);
-        let first = onset.first().copied().unwrap_or(0.0);
-        let last = onset.last().copied().unwrap_or(0.0);
-        p.extend((0..half).map(|i| first * i as f32 / half as f32));
-        p.extend_from_slice(onset);
-        p.extend((0..half).map(|i| last * (half - i) as f32 / half as f32));
-        p
-    };
-    let window = super::spectral::hann(win);
-    let nfft = (2 * win).next_power_of_two();
-    let mut planner = RealFftPlanner::<f32>::new();
-    let fwd = planner.plan_fft_forward(nfft);
-    let inv = planner.plan_fft_inverse(nfft);
-    let mut buf = fwd.make_input_vec();
-    let mut spec = fwd.make_output_vec();
-    let mut scratch = vec![Default::default(); fwd.get_scratch_len().max(inv.get_scratch_len())];
-    let mut acc = vec![0f64; win];
-    let mut count = 0usize;
-    let mut t = 0;
-    while t < n && t + win <= padded.len() {
-        for ((b, p), w) in buf.iter_mut().zip(&padded[t..t + win]).zip(&window) {
-            *b = p * w;
+/// The autocorrelation tempogram's analysis window and FFT plans, made once per song and
+/// shared by the song's tempo and every local one ([`sections`]).
+struct Tempogram {
+    win: usize,
+    window: Vec<f32>,
+    /// The window's overlap with itself at each lag ([`window_overlap`]).
+    overlap: Vec<f64>,
+    fwd: std::sync::Arc<dyn realfft::RealToComplex<f32>>,
+    inv: std::sync::Arc<dyn realfft::ComplexToReal<f32>>,
+}
+
+impl Tempogram {
+    fn new(frame_rate: f64) -> Tempogram {
+        let win = (AC_SIZE_S * frame_rate).floor() as usize;
+        let window = super::spectral::hann(win);
+        let nfft = (2 * win).next_power_of_two();
+        let mut planner = RealFftPlanner::<f32>::new();
+        Tempogram {
+            win,
+            overlap: window_overlap(&window),
+            window,
+            fwd: planner.plan_fft_forward(nfft),
+            inv: planner.plan_fft_inverse(nfft),
         }
-        buf[win..].fill(0.0);
-        let _ = fwd.process_with_scratch(&mut buf, &mut spec, &mut scratch);
-        for c in spec.iter_mut() {
-            *c = realfft::num_complex::Complex::new(c.norm_sqr(), 0.0);
-        }
-        let _ = inv.process_with_scratch(&mut spec, &mut buf, &mut scratch);
-        let peak = buf[..win].iter().fold(0f32, |m, v| m.max(v.abs()));
-        if peak > 1e-12 {
-            for (a, v) in acc.iter_mut().zip(&buf[..win]) {
-                *a += (*v / peak) as f64;
+    }
+
+    /// The mean autocorrelation tempogram of `onset` over windows `step` frames apart
+    /// (lags 0 to the window's length, each window normalised to its peak); `None` when
+    /// no window fits.
+    fn of(&self, onset: &[f32], step: usize) -> Option<Vec<f64>> {
+        let (win, fwd, inv) = (self.win, &self.fwd, &self.inv);
+        let n = onset.len();
+        let half = win / 2;
+        // Linear ramp from 0 at both ends, as librosa pads the envelope.
+        let padded: Vec<f32> = {
+            let mut p = Vec::with_capacity(n + 2 * half);
+            let first = onset.first().copied().unwrap_or(0.0);
+            let last = onset.last().copied().unwrap_or(0.0);
+            p.extend((0..half).map(|i| first * i as f32 / half as f32));
+            p.extend_from_slice(onset);
+            p.extend((0..half).map(|i| last * (half - i) as f32 / half as f32));
+            p
+        };
+        let mut buf = fwd.make_input_vec();
+        let mut spec = fwd.make_output_vec();
+        let mut scratch =
+            vec![Default::default(); fwd.get_scratch_len().max(inv.get_scratch_len())];
+        let mut acc = vec![0f64; win];
+        let mut count = 0usize;
+        let mut t = 0;
+        while t < n && t + win <= padded.len() {
+            for ((b, p), w) in buf.iter_mut().zip(&padded[t..t + win]).zip(&self.window) {
+                *b = p * w;
             }
+            buf[win..].fill(0.0);
+            let _ = fwd.process_with_scratch(&mut buf, &mut spec, &mut scratch);
+            for c in spec.iter_mut() {
+                *c = realfft::num_complex::Complex::new(c.norm_sqr(), 0.0);
+            }
+            let _ = inv.process_with_scratch(&mut spec, &mut buf, &mut scratch);
+            let peak = buf[..win].iter().fold(0f32, |m, v| m.max(v.abs()));
+            if peak > 1e-12 {
+                for (a, v) in acc.iter_mut().zip(&buf[..win]) {
+                    *a += (*v / peak) as f64;
+                }
+            }
+            count += 1;
+            t += step.max(1);
         }
-        count += 1;
-        t += step.max(1);
+        (count > 0).then(|| acc.iter().map(|a| a / count as f64).collect())
     }
-    if count == 0 {
-        return None;
-    }
-    let tg: Vec<f64> = acc.iter().map(|a| a / count as f64).collect();
-    Some((tg, window_overlap(&window)))
+}
+
+/// `x` at a fractional index, linear between its neighbours; `None` past its end.
+fn at(x: &[f64], lag: f64) -> Option<f64> {
+    let i = lag.floor() as usize;
+    let f = lag - i as f64;
+    (i + 1 < x.len()).then(|| (1.0 - f) * x[i] + f * x[i + 1])
 }
 
 /// Seconds of music each local tempo is read from, and between their starts.
@@ -131,23 +158,19 @@ pub fn sections(onset: &[f32], frame_rate: f64, bpm: f64) -> Vec<Section> {
         return Vec::new();
     }
     let song_lag = 60.0 * frame_rate / bpm;
+    let tempogram = Tempogram::new(frame_rate);
     let starts: Vec<usize> = (0..=n - win).step_by(hop).collect();
     // Per window: the other tempo it reads, if it reads one.
     let other: Vec<Option<f64>> = starts
         .iter()
         .map(|&s| {
-            let (tg, overlap) = tempogram(&onset[s..s + win], frame_rate, SECTION_STEP)?;
-            let peak = best_peak(&tg, &overlap, frame_rate)?;
+            let tg = tempogram.of(&onset[s..s + win], SECTION_STEP)?;
+            let peak = best_peak(&tg, &tempogram.overlap, frame_rate)?;
             let local = 60.0 * frame_rate / peak.lag;
             let folded = local * 2f64.powf((bpm / local).log2().round());
-            let at = |lag: f64| {
-                let i = lag.floor() as usize;
-                let f = lag - i as f64;
-                (i + 1 < tg.len()).then(|| (1.0 - f) * tg[i] + f * tg[i + 1])
-            };
             let song_height = [0.5, 1.0, 2.0]
                 .iter()
-                .filter_map(|m| at(m * song_lag))
+                .filter_map(|m| at(&tg, m * song_lag))
                 .fold(0.0, f64::max);
             let off = (folded / bpm).ln().abs() > SECTION_MIN_RATIO.ln();
             (off && peak.height > SECTION_DOMINANCE * song_height.max(0.0)).then_some(folded)
@@ -258,11 +281,6 @@ const FAMILY_MULTIPLES: [f64; 2] = [2.0, 4.0];
 /// slow candidate's far multiples as weak. Multiples beyond half the window (where the
 /// overlap is down to 1/6) count 0: too little overlaps there to read.
 fn family_score(tg: &[f64], overlap: &[f64], p: &Peak) -> f64 {
-    let at = |x: &[f64], lag: f64| {
-        let i = lag.floor() as usize;
-        let f = lag - i as f64;
-        (i + 1 < x.len()).then(|| (1.0 - f) * x[i] + f * x[i + 1])
-    };
     let limit = overlap.len() as f64 / 2.0;
     let unbiased = |lag: f64, height: f64| match at(overlap, lag) {
         Some(w) if lag <= limit && w > 0.0 => height / w,
